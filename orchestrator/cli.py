@@ -1,0 +1,92 @@
+"""The ``rotorcosim`` command line.
+
+Each subcommand lives in its own module under :mod:`orchestrator.commands` and exposes
+``register(subparsers) -> argparse.ArgumentParser``; the parser it returns carries ``func=run`` where
+``run(args) -> dict | int``. A dict result is printed as one JSON object with ``--json`` and as a short
+human summary otherwise. Errors derived from :class:`fmus.errors.RotorcosimError` become one line on
+stderr and a non-zero exit code; ``--debug`` shows the traceback instead.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import json
+import pkgutil
+import sys
+import traceback
+
+import numpy as np
+
+from fmus.errors import RotorcosimError
+from orchestrator import __version__, commands
+
+
+def _json_default(obj):
+    if isinstance(obj, np.ndarray):
+        return obj.tolist()
+    if isinstance(obj, np.generic):
+        return obj.item()
+    return str(obj)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """Return the top-level parser with every subcommand module registered."""
+    parser = argparse.ArgumentParser(
+        prog="rotorcosim",
+        description="FMI co-simulation for rotating machinery on magnetic, viscoelastic and moving supports.",
+    )
+    parser.add_argument("--version", action="version", version=f"rotorcosim {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    for info in sorted(pkgutil.iter_modules(commands.__path__), key=lambda m: m.name):
+        module = importlib.import_module(f"{commands.__name__}.{info.name}")
+        cmd = module.register(sub)
+        cmd.add_argument("--json", action="store_true", help="print one JSON object on stdout")
+        cmd.add_argument("--debug", action="store_true", help="show the full traceback on error")
+    return parser
+
+
+def _print_human(result: dict) -> None:
+    summary = result.get("summary")
+    if summary:
+        print(summary)
+        return
+    for key, value in result.items():
+        if isinstance(value, (list, dict)):
+            value = json.dumps(value, default=_json_default)
+            if len(value) > 200:
+                value = value[:197] + "..."
+        print(f"{key}: {value}")
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the CLI; return the exit code (0 success, 2 bad input, 1 unexpected failure)."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if not getattr(args, "func", None):
+        parser.print_help()
+        return 2
+    try:
+        result = args.func(args)
+    except RotorcosimError as exc:
+        if args.debug:
+            traceback.print_exc()
+        print(f"rotorcosim {args.command}: error: {exc}", file=sys.stderr)
+        return exc.exit_code
+    except KeyboardInterrupt:
+        print(f"rotorcosim {args.command}: interrupted", file=sys.stderr)
+        return 130
+    except Exception as exc:  # noqa: BLE001 - last resort: one line, never a bare traceback
+        if args.debug:
+            traceback.print_exc()
+        print(f"rotorcosim {args.command}: unexpected error: {type(exc).__name__}: {exc} "
+              "(rerun with --debug for the traceback)", file=sys.stderr)
+        return 1
+    if isinstance(result, int):
+        return result
+    if result is not None:
+        if args.json:
+            print(json.dumps(result, default=_json_default))
+        else:
+            _print_human(result)
+    return 0

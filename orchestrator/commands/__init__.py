@@ -1,0 +1,1 @@
+"""Subcommands of the rotorcosim CLI, one module each (auto-discovered)."""
