@@ -39,11 +39,28 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"rotorcosim {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     for info in sorted(pkgutil.iter_modules(commands.__path__), key=lambda m: m.name):
-        module = importlib.import_module(f"{commands.__name__}.{info.name}")
-        cmd = module.register(sub)
+        try:
+            module = importlib.import_module(f"{commands.__name__}.{info.name}")
+        except ImportError as exc:
+            # A command whose dependencies are missing stays visible and says why it cannot run,
+            # instead of taking every other command down with it.
+            cmd = _unavailable(sub, info.name.replace("_", "-"), exc)
+        else:
+            cmd = module.register(sub)
         cmd.add_argument("--json", action="store_true", help="print one JSON object on stdout")
         cmd.add_argument("--debug", action="store_true", help="show the full traceback on error")
     return parser
+
+
+def _unavailable(sub, name: str, exc: ImportError) -> argparse.ArgumentParser:
+    reason = f"{type(exc).__name__}: {exc}"
+    cmd = sub.add_parser(name, help=f"(unavailable: {reason})")
+
+    def run(args):
+        raise RotorcosimError(f"this command cannot run here: {reason} (see 'rotorcosim doctor')")
+
+    cmd.set_defaults(func=run)
+    return cmd
 
 
 def _print_human(result: dict) -> None:
