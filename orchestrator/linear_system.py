@@ -173,3 +173,17 @@ def frequency_response(sys: control.StateSpace, frequency_hz: np.ndarray) -> np.
     for k, zk in enumerate(z):
         out[k] = C @ np.linalg.solve(zk * eye - A, B) + D
     return out
+
+
+def held_output_form(A: np.ndarray, B: np.ndarray, C: np.ndarray, D: np.ndarray):
+    """Read-after-step form of a sampled component whose output, computed at ``t_k``, is held to ``t_{k+1}``.
+
+    A controller stepped from ``t_k`` samples ``u_k``, outputs ``v_k = C x_k + D u_k`` and holds it; what
+    the master reads after the step is ``v_k``. With ``s_{k+1} = [x_{k+1}; x_k]`` that is
+    ``y_{k+1} = [0, C] s_{k+1} + D u_k``. Returns ``(A', B', C', D')`` of twice the state dimension.
+    """
+    n = A.shape[0]
+    A2 = np.block([[A, np.zeros((n, n))], [np.eye(n), np.zeros((n, n))]])
+    B2 = np.vstack([B, np.zeros_like(B)])
+    C2 = np.hstack([np.zeros_like(C), C])
+    return A2, B2, C2, np.asarray(D, dtype=float)

@@ -1,0 +1,122 @@
+"""The linear loop that calibration edits: components with parameters, connections, system connectors.
+
+A :class:`LoopSpec` is immutable; every edit returns a new spec and appends a :class:`ParameterChange` to
+``changes``, so the edits can be written back to the SSP system as ``.ssv`` values after the fit.
+
+Effects that are physically new parts (a housing mode under a bearing, an accelerometer's mass, an extra
+delay) are *dormant parameters* of the component they belong to (a pedestal of zero mass is rigid, an added
+mass of zero is absent), not components spliced into the wiring: a component inserted into a signal path of
+a Jacobi co-simulation adds one communication step of delay to that path, which would change the very phase
+the fit is reading.
+
+Each component carries a *builder* ``build(parameters, step_size) -> DiscreteComponent`` (read-after-step
+form, see :mod:`orchestrator.linear_system`) and a mapping of *tags* to parameter names: a tag says what a
+parameter means physically (``"actuator_negative_stiffness"``, ``"sensor_gain"``, ...). Candidates find
+their targets by tag, so they apply to any component whose provider declares the tag.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field, replace
+from types import MappingProxyType
+
+import numpy as np
+
+from orchestrator.linear_system import (
+    DiscreteComponent,
+    LinearConnection,
+    frequency_response,
+    interconnect_jacobi,
+)
+
+Builder = Callable[[Mapping, float], DiscreteComponent]
+
+
+@dataclass(frozen=True)
+class ComponentModel:
+    """A component of the loop: its parameters and how to build its linear model from them."""
+
+    name: str
+    kind: str
+    parameters: Mapping
+    build: Builder
+    tags: Mapping[str, str] = field(default_factory=dict)
+    metadata: Mapping = field(default_factory=dict)
+
+    def linear(self, step_size: float) -> DiscreteComponent:
+        comp = self.build(self.parameters, step_size)
+        return replace(comp, name=self.name)
+
+
+@dataclass(frozen=True)
+class ParameterChange:
+    component: str
+    parameter: str
+    old: float
+    new: float
+
+
+@dataclass(frozen=True)
+class LoopSpec:
+    """Linear loop: components + connections + system inputs/outputs at a communication step."""
+
+    components: tuple[ComponentModel, ...]
+    connections: tuple[LinearConnection, ...]
+    system_inputs: Mapping[str, tuple[tuple[tuple[str, str], float], ...]]
+    system_outputs: Mapping[str, tuple[tuple[str, str], float]]
+    step_size: float
+    changes: tuple = ()
+
+    def component(self, name: str) -> ComponentModel:
+        for c in self.components:
+            if c.name == name:
+                return c
+        raise KeyError(f"loop has no component {name!r}")
+
+    def tagged(self, tag: str) -> list[tuple[ComponentModel, str, str]]:
+        """Every ``(component, qualifier, parameter)`` whose provider declares ``tag``.
+
+        A tag is either plain (``"sensor_gain"``) or qualified by a location (``"pedestal@AMB_DE"``);
+        ``tagged("pedestal")`` finds the qualified ones and returns their qualifier (``"AMB_DE"``).
+        """
+        out = []
+        for c in self.components:
+            for key, param in c.tags.items():
+                base, _, qual = key.partition("@")
+                if base == tag:
+                    out.append((c, qual, param))
+        return out
+
+    def with_parameter(self, component: str, parameter: str, value: float) -> LoopSpec:
+        """A new spec with ``component.parameter = value`` (recorded in ``changes``)."""
+        comp = self.component(component)
+        params = dict(comp.parameters)
+        old = params.get(parameter)
+        params[parameter] = value
+        new_comp = replace(comp, parameters=MappingProxyType(params))
+        comps = tuple(new_comp if c.name == component else c for c in self.components)
+        change = ParameterChange(component, parameter, old, value)
+        return replace(self, components=comps, changes=self.changes + (change,))
+
+    def connections_from(self, component: str, variable: str | None = None) -> list[LinearConnection]:
+        return [c for c in self.connections
+                if c.src[0] == component and (variable is None or c.src[1] == variable)]
+
+    def connections_to(self, component: str, variable: str | None = None) -> list[LinearConnection]:
+        return [c for c in self.connections
+                if c.dst[0] == component and (variable is None or c.dst[1] == variable)]
+
+    def state_space(self):
+        """The closed loop as one discrete python-control state space (Jacobi delays)."""
+        return interconnect_jacobi(
+            [c.linear(self.step_size) for c in self.components], list(self.connections),
+            system_inputs={k: list(v) for k, v in self.system_inputs.items()},
+            system_outputs=dict(self.system_outputs), step_size=self.step_size, ignore_offsets=True)
+
+    def frf(self, frequency_hz: np.ndarray, channels: list[tuple[str, str]]) -> np.ndarray:
+        """FRF of the loop for ``channels`` = [(system input, system output)]. Returns (n_f, n_ch)."""
+        sys = self.state_space()
+        h = frequency_response(sys, frequency_hz)
+        ins, outs = list(sys.input_labels), list(sys.output_labels)
+        return np.stack([h[:, outs.index(o), ins.index(i)] for i, o in channels], axis=1)
