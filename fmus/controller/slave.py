@@ -1,0 +1,162 @@
+"""FMI 2.0 co-simulation adapter of :mod:`fmus.controller` (four channels, fixed at build time).
+
+Variables (``k`` = 1..4): inputs ``ch_k.y`` [m] measured displacement, ``ch_k.exc`` [V] excitation added
+to the control voltage; outputs ``ch_k.u`` [V] control voltage, ``ch_k.v`` [V] sensor signal ``k_s y``;
+parameters: every field of :class:`~fmus.controller.parameters.ControllerParameters` (``law`` is a
+string holding JSON or TOML; all parameters must be set before initialization ends).
+
+Direct feedthrough (declared in ModelStructure): ``ch_k.u`` depends on ``ch_k.exc`` and on every
+``ch_j.y`` (through ``Dd`` when a sample falls on the communication point and there is no computation
+delay; declared for all channels since the law is a parameter); ``ch_k.v`` depends on ``ch_k.y``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import fields
+
+import numpy as np
+from pythonfmu import Boolean, Fmi2Causality, Fmi2Initial, Fmi2Slave, Fmi2Variability, Integer, Real, String
+
+from fmus.controller.parameters import N_CHANNELS, ControllerParameters
+from fmus.controller.sampled import SampledController
+
+PARAMETERS = {
+    "sample_period": (Real, "s", "controller sampling period"),
+    "sensor_gain": (Real, "V/m", "displacement sensor gain"),
+    "quantization": (Boolean, None, "apply ADC/DAC range clipping and quantization"),
+    "adc_bits": (Integer, None, "ADC resolution [bit]"),
+    "adc_range": (Real, "V", "ADC full scale (+/-)"),
+    "dac_bits": (Integer, None, "DAC resolution [bit]"),
+    "dac_range": (Real, "V", "DAC full scale (+/-)"),
+    "computation_delay": (Integer, None, "0: output at the sample; 1: one-sample computation delay"),
+    "law": (String, None, "control law specification, JSON or TOML (docs/fmus.md)"),
+}
+
+
+class ControllerFmu(Fmi2Slave):
+    """Sampled AMB controller: displacements and excitations in, control voltages and sensor signals out."""
+
+    author = "rotorcosim"
+    description = (
+        "Sampled AMB controller (sensor gain, ADC/DAC, PID/filters/notch/lead-lag/modal/state-space laws)"
+    )
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self.fmi_units: dict[str, str] = {}
+        self.fmi_dependencies: dict[str, list[str]] = {}
+        defaults = ControllerParameters()
+        self._params = {f.name: getattr(defaults, f.name) for f in fields(ControllerParameters)}
+        self._y = np.zeros(N_CHANNELS)
+        self._exc = np.zeros(N_CHANNELS)
+        self._model: SampledController | None = None
+        self._start_time = 0.0
+        self._out = np.zeros(N_CHANNELS)
+        self._dirty = True
+
+        for name, (kind, unit, text) in PARAMETERS.items():
+            self.register_variable(
+                kind(
+                    name,
+                    causality=Fmi2Causality.parameter,
+                    variability=Fmi2Variability.fixed,
+                    description=text,
+                    getter=lambda n=name: self._params[n],
+                    setter=lambda v, n=name: self._set_param(n, v),
+                ),
+                nested=False,
+            )
+            if unit:
+                self.fmi_units[name] = unit
+        all_y = [f"ch_{j + 1}.y" for j in range(N_CHANNELS)]
+        for k in range(N_CHANNELS):
+            c = f"ch_{k + 1}"
+            self._real(
+                f"{c}.y",
+                "m",
+                f"measured rotor displacement, channel {k + 1}",
+                Fmi2Causality.input,
+                getter=lambda k=k: float(self._y[k]),
+                setter=lambda v, k=k: self._set_input(self._y, k, v),
+            )
+            self._real(
+                f"{c}.exc",
+                "V",
+                f"excitation added to the control voltage, channel {k + 1}",
+                Fmi2Causality.input,
+                getter=lambda k=k: float(self._exc[k]),
+                setter=lambda v, k=k: self._set_input(self._exc, k, v),
+            )
+        for k in range(N_CHANNELS):
+            c = f"ch_{k + 1}"
+            self._real(
+                f"{c}.u",
+                "V",
+                f"control voltage, channel {k + 1}",
+                Fmi2Causality.output,
+                getter=lambda k=k: float(self._outputs()[k]),
+                depends=[*all_y, f"{c}.exc"],
+            )
+            self._real(
+                f"{c}.v",
+                "V",
+                f"sensor signal k_s y, channel {k + 1}",
+                Fmi2Causality.output,
+                getter=lambda k=k: float(self._params["sensor_gain"] * self._y[k]),
+                depends=[f"{c}.y"],
+            )
+
+    def _real(self, name, unit, description, causality, *, getter, setter=None, depends=()):
+        initial = Fmi2Initial.calculated if causality == Fmi2Causality.output else None
+        self.register_variable(
+            Real(
+                name,
+                causality=causality,
+                description=description,
+                initial=initial,
+                getter=getter,
+                setter=setter,
+            ),
+            nested=False,
+        )
+        self.fmi_units[name] = unit
+        if causality == Fmi2Causality.output:
+            self.fmi_dependencies[name] = list(depends)
+
+    def _set_param(self, name, value):
+        self._params[name] = value
+        self._model = None
+
+    def _set_input(self, array, k, value):
+        array[k] = value
+        self._dirty = True
+
+    def _ensure(self) -> SampledController:
+        if self._model is None:
+            self._model = SampledController(
+                ControllerParameters.from_fmu_parameters(self._params), start_time=self._start_time
+            )
+            # The model reads the slave's input arrays in place: no copy per step.
+            self._model.y = self._y
+            self._model.exc = self._exc
+            self._dirty = True
+        return self._model
+
+    def _outputs(self) -> np.ndarray:
+        model = self._ensure()
+        if self._dirty:
+            self._out = model.outputs()
+            self._dirty = False
+        return self._out
+
+    def setup_experiment(self, start_time, stop_time=None, tolerance=None):
+        self._start_time = float(start_time)
+        self._model = None
+
+    def exit_initialization_mode(self):
+        self._ensure()
+
+    def do_step(self, current_time: float, step_size: float) -> bool:
+        self._ensure().do_step(current_time, step_size)
+        self._dirty = True
+        return True

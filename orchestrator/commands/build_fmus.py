@@ -1,0 +1,49 @@
+"""``rotorcosim build-fmus``: build every subsystem FMU (and rotor FMUs) into a build folder."""
+
+from __future__ import annotations
+
+import warnings
+from pathlib import Path
+
+
+def register(sub):
+    p = sub.add_parser(
+        "build-fmus",
+        help="build every subsystem FMU into a build folder",
+        description="Build the FMI 2.0 co-simulation FMUs (pythonfmu) of every fmus/<kind>/slave.py, "
+        "one rotor FMU per --rotor definition (and examples/hmbtr/rotor.toml as "
+        "hmbtr_rotor when it exists).",
+    )
+    p.add_argument("--out", default="build/fmus", help="output folder (default build/fmus)")
+    p.add_argument(
+        "--rotor",
+        action="append",
+        default=[],
+        metavar="ROTOR.toml",
+        help="rotor definition to build a rotor FMU from (repeatable)",
+    )
+    p.add_argument(
+        "--name",
+        action="append",
+        default=[],
+        metavar="NAME",
+        help="FMU name for the matching --rotor (default <folder>_rotor)",
+    )
+    p.set_defaults(func=run)
+    return p
+
+
+def run(args) -> dict:
+    from fmus.build import build_all
+    from fmus.errors import DefinitionError
+
+    if len(args.name) > len(args.rotor):
+        raise DefinitionError(None, "--name", "each --name needs a --rotor")
+    names = args.name + [None] * (len(args.rotor) - len(args.name))
+    rotors = [(Path(r), n) for r, n in zip(args.rotor, names, strict=True)]
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        paths = build_all(Path(args.out), rotors=rotors)
+    skipped = [str(w.message) for w in caught]
+    lines = [str(p) for p in paths] + [f"warning: {s}" for s in skipped]
+    return {"fmus": [str(p) for p in paths], "skipped": skipped, "summary": "\n".join(lines)}
