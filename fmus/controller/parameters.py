@@ -57,6 +57,9 @@ class ControllerParameters:
         Converter full scale: signals are clipped to ``[-range, +range]`` [V].
     computation_delay : int
         0: the output of sample k appears at ``t_k``; 1: at ``t_{k+1}`` (one-sample computation delay).
+    extra_delay : float
+        Further delay of the control output [s], any value >= 0: the output is interpolated linearly
+        between the samples ``extra_delay / Ts`` back (a delay the model lacked, found by calibration).
     law : str
         Control-law specification, JSON or TOML (see :mod:`fmus.controller.laws`).
     """
@@ -69,6 +72,7 @@ class ControllerParameters:
     dac_bits: int = 16
     dac_range: float = 10.0
     computation_delay: int = 0
+    extra_delay: float = 0.0
     law: str = json.dumps(HMBTR_PID_LAW)
 
     def __post_init__(self):
@@ -80,6 +84,8 @@ class ControllerParameters:
             v = getattr(self, name)
             if int(v) != v or not 1 <= v <= 32:
                 raise DefinitionError(None, name, f"must be an integer in 1..32, got {v!r}")
+        if not isinstance(self.extra_delay, (int, float)) or not 0 <= self.extra_delay < math.inf:
+            raise DefinitionError(None, "extra_delay", f"must be a finite number >= 0, got {self.extra_delay!r}")
         if self.computation_delay not in (0, 1):
             raise DefinitionError(
                 None, "computation_delay", f"must be 0 or 1, got {self.computation_delay!r}"

@@ -4,7 +4,10 @@ Timing. Samples fall at ``t_k = t0 + k Ts`` (integer counter, never ``t += Ts``)
 communication step. Sample ``k`` reads the sensor volts ``v(t_k) = k_s y(t_k)`` through the ADC, updates
 the law ``x[k+1] = Ad x[k] + Bd v[k]`` and produces ``w[k] = Cd x[k] + Dd v[k]``. The output held from
 ``t_k`` to ``t_{k+1}`` is ``w[k]`` (no delay) or ``w[k-1]`` (one-sample computation delay), through the
-DAC. The excitation is added after the DAC, continuously: ``u(t) = DAC(w) + exc(t)``.
+DAC. An extra delay of ``d = extra_delay / Ts`` samples (any real ``d >= 0``) shifts that further: with
+``D = computation_delay + d = n + a`` (integer ``n``, ``0 <= a < 1``) the output is
+``(1 - a) w[k-n] + a w[k-n-1]``, linear interpolation between samples. The excitation is added after the
+DAC, continuously: ``u(t) = DAC(w) + exc(t)``.
 
 A sample that falls exactly on a communication point belongs to that point: the output read there uses
 the inputs set there (direct feedthrough through ``Dd`` when there is no computation delay).
@@ -34,7 +37,11 @@ class SampledController:
         self.exc = np.zeros(N_CHANNELS)
         self.x = np.zeros(self.Ad.shape[0])
         m = len(self.idx)
-        self.w_last = np.zeros(m)  # w[k-1]: output of the last committed sample
+        delay = params.computation_delay + params.extra_delay / self.Ts
+        self._n = int(np.floor(delay + 1e-9))
+        self._a = max(delay - self._n, 0.0)
+        # hist[0] = w[k-1] (newest committed sample), hist[1] = w[k-2], ...
+        self.hist = np.zeros((self._n + 2, m))
         self.held = np.zeros(m)  # what the DAC holds since the last committed sample
         self.start_time = float(start_time)
         self.k_next = 0  # index of the next sample not yet committed
@@ -59,12 +66,18 @@ class SampledController:
             return quantize(w, bits=self.params.dac_bits, full_scale=self.params.dac_range)
         return w
 
+    def _delayed(self, seq) -> np.ndarray:
+        """Output from the sample sequence ``seq[0] = w[current], seq[1] = w[current - 1], ...``."""
+        n, a = self._n, self._a
+        return seq[n] if a == 0.0 else (1.0 - a) * seq[n] + a * seq[n + 1]
+
     def _commit_sample(self) -> None:
         v = self._adc()
         w = self.Cd @ self.x + self.Dd @ v
         self.x = self.Ad @ self.x + self.Bd @ v
-        self.held = self.w_last if self.params.computation_delay else w
-        self.w_last = w
+        self.hist[1:] = self.hist[:-1]
+        self.hist[0] = w
+        self.held = self._delayed(self.hist)
         self.k_next += 1
 
     def do_step(self, current_time: float, step_size: float) -> None:
@@ -78,10 +91,12 @@ class SampledController:
         """Control voltages [V] (N_CHANNELS,) at the current time; unused channels carry only ``exc``."""
         if abs(self._t(self.k_next) - self.time) <= self._eps:
             # A sample is due now: its output is what the DAC shows at this instant.
-            if self.params.computation_delay:
-                w = self.w_last
+            if self._n == 0:
+                w_now = self.Cd @ self.x + self.Dd @ self._adc()
+                w = w_now if self._a == 0.0 else (1.0 - self._a) * w_now + self._a * self.hist[0]
             else:
-                w = self.Cd @ self.x + self.Dd @ self._adc()
+                # seq = [w_now, w[k-1], ...]: seq[n] = hist[n-1] for n >= 1, no need for w_now.
+                w = (1.0 - self._a) * self.hist[self._n - 1] + self._a * self.hist[self._n]
         else:
             w = self.held
         u = self.exc.copy()

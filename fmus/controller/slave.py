@@ -29,6 +29,7 @@ PARAMETERS = {
     "dac_bits": (Integer, None, "DAC resolution [bit]"),
     "dac_range": (Real, "V", "DAC full scale (+/-)"),
     "computation_delay": (Integer, None, "0: output at the sample; 1: one-sample computation delay"),
+    "extra_delay": (Real, "s", "further delay of the control output, interpolated between samples (>= 0)"),
     "law": (String, None, "control law specification, JSON or TOML (docs/fmus.md)"),
 }
 
