@@ -64,34 +64,8 @@ class LinearConnection:
     offset: float = 0.0
 
 
-def interconnect_jacobi(
-    components: list[DiscreteComponent],
-    connections: list[LinearConnection],
-    *,
-    system_inputs: dict[str, list[tuple[tuple[str, str], float]]],
-    system_outputs: dict[str, tuple[tuple[str, str], float]],
-    step_size: float,
-    ignore_offsets: bool = False,
-) -> control.StateSpace:
-    """Assemble the closed loop as one discrete state space with the Jacobi master's delays.
-
-    Parameters
-    ----------
-    components : list of DiscreteComponent
-    connections : list of LinearConnection
-        Component-to-component connections.
-    system_inputs : dict
-        System input name -> list of ``((component, variable), factor)`` it drives.
-    system_outputs : dict
-        System output name -> ``((component, variable), factor)`` it reads.
-    step_size : float
-        Communication step ``h`` [s]; the result has ``dt = h``.
-
-    Returns
-    -------
-    control.StateSpace
-        Inputs named after ``system_inputs``, outputs after ``system_outputs``.
-    """
+def _blocks(components, connections, system_inputs, system_outputs, ignore_offsets):
+    """Stacked component matrices and the interconnection maps ``u = P y + E e``, ``s = Q y``."""
     comp = {c.name: c for c in components}
     x_off, w_off, y_off, u_off = {}, {}, {}, {}
     nx = ny = nu = 0
@@ -153,6 +127,41 @@ def interconnect_jacobi(
         ref, factor = system_outputs[name]
         Q[i, out_index(ref)] += factor
 
+    return dict(Az=Az, Bz=Bz, Cz=Cz, P=P, E=E, Q=Q, names_in=names_in, names_out=names_out,
+                x_off=x_off, w_off=w_off, y_off=y_off, u_off=u_off, nz=nz, comp=comp)
+
+
+def interconnect_jacobi(
+    components: list[DiscreteComponent],
+    connections: list[LinearConnection],
+    *,
+    system_inputs: dict[str, list[tuple[tuple[str, str], float]]],
+    system_outputs: dict[str, tuple[tuple[str, str], float]],
+    step_size: float,
+    ignore_offsets: bool = False,
+) -> control.StateSpace:
+    """Assemble the closed loop as one discrete state space with the Jacobi master's delays.
+
+    Parameters
+    ----------
+    components : list of DiscreteComponent
+    connections : list of LinearConnection
+        Component-to-component connections.
+    system_inputs : dict
+        System input name -> list of ``((component, variable), factor)`` it drives.
+    system_outputs : dict
+        System output name -> ``((component, variable), factor)`` it reads.
+    step_size : float
+        Communication step ``h`` [s]; the result has ``dt = h``.
+
+    Returns
+    -------
+    control.StateSpace
+        Inputs named after ``system_inputs``, outputs after ``system_outputs``.
+    """
+    b = _blocks(components, connections, system_inputs, system_outputs, ignore_offsets)
+    Az, Bz, Cz, P, E, Q = (b[k] for k in ("Az", "Bz", "Cz", "P", "E", "Q"))
+    names_in, names_out = b["names_in"], b["names_out"]
     A = Az + Bz @ P @ Cz
     B = Bz @ E
     C = Q @ Cz
@@ -187,3 +196,45 @@ def held_output_form(A: np.ndarray, B: np.ndarray, C: np.ndarray, D: np.ndarray)
     B2 = np.vstack([B, np.zeros_like(B)])
     C2 = np.hstack([np.zeros_like(C), C])
     return A2, B2, C2, np.asarray(D, dtype=float)
+
+
+def interconnect_gauss_seidel(
+    components: list[DiscreteComponent],
+    connections: list[LinearConnection],
+    *,
+    order: list[str],
+    system_inputs: dict[str, list[tuple[tuple[str, str], float]]],
+    system_outputs: dict[str, tuple[tuple[str, str], float]],
+    step_size: float,
+    ignore_offsets: bool = False,
+) -> control.StateSpace:
+    """The closed loop as one discrete state space with the Gauss-Seidel master's timing.
+
+    The master steps the components in ``order``; each sets its inputs just before its own step from the
+    outputs already advanced to ``t_{k+1}`` (components earlier in the order) or still at ``t_k`` (later
+    ones), and system inputs of ``t_{k+1}``. Composing the components' read-after-step maps in that order
+    gives ``z_{k+1} = F z_k + G e_{k+1}`` and ``s_k = Q Cz z_k``; with ``z^_k = z_k - G e_k`` that is the
+    standard form ``(F, F G, Q Cz, Q Cz G)`` returned here. Same arguments as :func:`interconnect_jacobi`.
+    """
+    b = _blocks(components, connections, system_inputs, system_outputs, ignore_offsets)
+    Az, Bz, Cz, P, E, Q, nz = (b[k] for k in ("Az", "Bz", "Cz", "P", "E", "Q", "nz"))
+    comp, x_off, w_off, y_off, u_off = (b[k] for k in ("comp", "x_off", "w_off", "y_off", "u_off"))
+    ne = E.shape[1]
+    # Linear maps of (z_k, e_{k+1}) -> quantities, as matrices with nz + ne columns.
+    Y = np.hstack([Cz, np.zeros((Cz.shape[0], ne))])
+    Znew = np.hstack([np.eye(nz), np.zeros((nz, ne))])
+    for name in order:
+        c = comp[name]
+        nx, nu, ny = c.A.shape[0], len(c.inputs), len(c.outputs)
+        xs = slice(x_off[name], x_off[name] + nx)
+        us = slice(u_off[name], u_off[name] + nu)
+        ys = slice(y_off[name], y_off[name] + ny)
+        U = P[us] @ Y + np.hstack([np.zeros((nu, nz)), E[us]])
+        X = c.A @ Znew[xs] + c.B @ U
+        Znew[xs] = X
+        Y[ys] = c.C @ X + c.D @ U
+        if name in w_off:
+            Znew[w_off[name]:w_off[name] + nu] = U
+    F, G = Znew[:, :nz], Znew[:, nz:]
+    C = Q @ Cz
+    return control.ss(F, F @ G, C, C @ G, step_size, inputs=b["names_in"], outputs=b["names_out"])

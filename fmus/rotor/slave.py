@@ -18,6 +18,7 @@ Integration: exact zero-order hold over the communication step (``zoh_discretize
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import numpy as np
@@ -58,6 +59,8 @@ def save_model_npz(model: LinearRotorModel, path) -> Path:
         inputs=np.array(model.inputs, dtype=str),
         outputs=np.array(model.outputs, dtype=str),
         description=np.array(model.description),
+        # Station positions etc. travel with the model (pedestal grouping uses them).
+        metadata=np.array(json.dumps(model.metadata, default=str)),
     )
     return path
 
@@ -74,6 +77,7 @@ def load_model_npz(path) -> LinearRotorModel:
             inputs=tuple(str(s) for s in z["inputs"]),
             outputs=tuple(str(s) for s in z["outputs"]),
             description=str(z["description"]),
+            metadata=json.loads(str(z["metadata"])) if "metadata" in z.files else {},
         )
 
 

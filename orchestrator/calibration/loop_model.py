@@ -27,6 +27,7 @@ from orchestrator.linear_system import (
     DiscreteComponent,
     LinearConnection,
     frequency_response,
+    interconnect_gauss_seidel,
     interconnect_jacobi,
 )
 
@@ -66,6 +67,8 @@ class LoopSpec:
     system_inputs: Mapping[str, tuple[tuple[tuple[str, str], float], ...]]
     system_outputs: Mapping[str, tuple[tuple[str, str], float]]
     step_size: float
+    algorithm: str = "jacobi"
+    order: tuple[str, ...] = ()  # Gauss-Seidel execution order
     changes: tuple = ()
 
     def component(self, name: str) -> ComponentModel:
@@ -108,11 +111,13 @@ class LoopSpec:
                 if c.dst[0] == component and (variable is None or c.dst[1] == variable)]
 
     def state_space(self):
-        """The closed loop as one discrete python-control state space (Jacobi delays)."""
-        return interconnect_jacobi(
-            [c.linear(self.step_size) for c in self.components], list(self.connections),
-            system_inputs={k: list(v) for k, v in self.system_inputs.items()},
-            system_outputs=dict(self.system_outputs), step_size=self.step_size, ignore_offsets=True)
+        """The closed loop as one discrete python-control state space, with the master's coupling delays."""
+        kw = dict(system_inputs={k: list(v) for k, v in self.system_inputs.items()},
+                  system_outputs=dict(self.system_outputs), step_size=self.step_size, ignore_offsets=True)
+        comps = [c.linear(self.step_size) for c in self.components]
+        if self.algorithm == "jacobi":
+            return interconnect_jacobi(comps, list(self.connections), **kw)
+        return interconnect_gauss_seidel(comps, list(self.connections), order=list(self.order), **kw)
 
     def frf(self, frequency_hz: np.ndarray, channels: list[tuple[str, str]]) -> np.ndarray:
         """FRF of the loop for ``channels`` = [(system input, system output)]. Returns (n_f, n_ch)."""

@@ -15,6 +15,9 @@ def register(sub):
         "hmbtr_rotor when it exists).",
     )
     p.add_argument("--out", default="build/fmus", help="output folder (default build/fmus)")
+    p.add_argument("--examples", default="examples",
+                   help="copy the FMUs each example's SSD references into its resources/ (default examples; "
+                   "'' to skip)")
     p.add_argument(
         "--rotor",
         action="append",
@@ -45,5 +48,13 @@ def run(args) -> dict:
         warnings.simplefilter("always")
         paths = build_all(Path(args.out), rotors=rotors)
     skipped = [str(w.message) for w in caught]
+    installed = []
+    if args.examples and Path(args.examples).is_dir():
+        from orchestrator.examples import install_fmus
+
+        installed = [str(p) for p in install_fmus(Path(args.out), Path(args.examples))]
     lines = [str(p) for p in paths] + [f"warning: {s}" for s in skipped]
-    return {"fmus": [str(p) for p in paths], "skipped": skipped, "summary": "\n".join(lines)}
+    if installed:
+        lines.append(f"installed {len(installed)} FMU copies into the examples' resources/ folders")
+    return {"fmus": [str(p) for p in paths], "skipped": skipped, "installed": installed,
+            "summary": "\n".join(lines)}

@@ -1,0 +1,42 @@
+"""Put built FMUs where the example systems expect them.
+
+An example's ``SystemStructure.ssd`` names its FMUs as ``resources/<name>.fmu`` (the SSP directory layout).
+:func:`install_fmus` copies every such FMU from the build folder into the example's ``resources/``;
+a rotor FMU ``<name>_rotor.fmu`` that the build folder lacks is built first from
+``examples/<name>/rotor.toml``. Both the copies and the build folder are build outputs, never committed.
+"""
+
+from __future__ import annotations
+
+import re
+import shutil
+from pathlib import Path
+
+from fmus.build import build_fmu
+
+_SOURCE = re.compile(r'source="resources/([^"/]+)\.fmu"')
+
+
+def referenced_fmus(example_dir: Path) -> list[str]:
+    """FMU names an example's SSD references under ``resources/``."""
+    ssd = Path(example_dir) / "SystemStructure.ssd"
+    return sorted(set(_SOURCE.findall(ssd.read_text()))) if ssd.is_file() else []
+
+
+def install_fmus(build_dir: Path, examples_root: Path) -> list[Path]:
+    """Copy the FMUs every example references from ``build_dir`` (building missing rotors). Returns copies."""
+    build_dir, examples_root = Path(build_dir), Path(examples_root)
+    installed = []
+    for example in sorted(p for p in examples_root.iterdir() if p.is_dir()):
+        for name in referenced_fmus(example):
+            built = build_dir / f"{name}.fmu"
+            if not built.exists() and name.endswith("_rotor"):
+                rotor = examples_root / name[: -len("_rotor")] / "rotor.toml"
+                if rotor.exists():
+                    built = build_fmu("rotor", build_dir, rotor_definition=rotor, name=name)
+            if built.exists():
+                (example / "resources").mkdir(exist_ok=True)
+                target = example / "resources" / built.name
+                shutil.copy2(built, target)
+                installed.append(target)
+    return installed

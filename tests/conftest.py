@@ -1,0 +1,28 @@
+"""Session fixtures shared by the test folders."""
+
+from __future__ import annotations
+
+import shutil
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+@pytest.fixture(scope="session")
+def built_examples(tmp_path_factory) -> Path:
+    """A copy of ``examples/`` with every FMU its systems reference built into their ``resources/``.
+
+    Built once per session from the working tree (the same as ``rotorcosim build-fmus``), so tests never
+    depend on what a developer built by hand.
+    """
+    from fmus.build import build_all
+    from orchestrator.examples import install_fmus
+
+    build = tmp_path_factory.mktemp("fmus")
+    build_all(build)
+    examples = tmp_path_factory.mktemp("examples") / "examples"
+    shutil.copytree(ROOT / "examples", examples, ignore=shutil.ignore_patterns("resources", "*.fmu"))
+    install_fmus(build, examples)
+    return examples
