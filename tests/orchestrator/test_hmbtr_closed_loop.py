@@ -71,7 +71,7 @@ def test_jacobi_delays_destabilize_the_478_hz_mode_at_200_us(built_examples):
 
 def test_run_levitates_the_rotor_from_an_offset(built_examples):
     """Nominal (nonlinear force law, current limits, 16-bit converters) from 0.1 mm off centre."""
-    system = load_system(built_examples / "hmbtr")
+    system = load_system(built_examples / "hmbtr", parameter_set="levitation")
     r = simulate(system, stop_time=0.5, step_size=H, algorithm="gauss_seidel")
     system.close()
     y = np.column_stack([r["y_DE_x"], r["y_NDE_x"]]) / 8000.0  # sensor volts -> m

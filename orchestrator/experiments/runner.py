@@ -1,0 +1,210 @@
+"""Running an experiment against a simulator: validation, fan-out of the runs, analysis.
+
+Each kind module (``stepped_sine``, ``multisine``, ``chirp``, ``impact``, ``runup``) provides
+``max_frequency_hz(exp)``, ``plan(exp, h) -> runs``, ``excite(exp, run, h) -> inputs``,
+``reduce(exp, run, series, h)`` (per run, on a worker) and ``combine(exp, runs, parts, h)``.
+"""
+
+from __future__ import annotations
+
+from functools import partial
+
+import numpy as np
+
+from fmus.errors import RotorcosimError
+from orchestrator.errors import ExperimentError
+from orchestrator.experiments import chirp, impact, multisine, runup, stepped_sine
+from orchestrator.experiments.runs import Run, RunFailure
+from orchestrator.sweep import map_points
+
+__all__ = [
+    "ExperimentIncomplete",
+    "run_experiment",
+    "signals",
+    "analyse",
+    "plan",
+    "check_experiment",
+    "frequencies_hz",
+]
+
+_KIND_MODULES = {
+    "stepped_sine": stepped_sine,
+    "multisine": multisine,
+    "chirp": chirp,
+    "impact": impact,
+    "runup": runup,
+}
+
+
+class ExperimentIncomplete(ExperimentError):
+    """Some runs failed (unstable loop, not settled, non-finite output).
+
+    ``partial`` holds the result of the runs that succeeded, with ``complete = False`` and the reason; write
+    it with :func:`orchestrator.dataset.write_dataset` to keep it (the dataset is then marked incomplete).
+    :func:`orchestrator.experiments.identify.identify` does that and sets ``dataset`` to the path written.
+    """
+
+    dataset = None
+
+    def __init__(self, message: str, partial):
+        super().__init__(message)
+        self.partial = partial
+
+
+def _step_size(exp, step_size):
+    h = step_size if step_size is not None else exp.step_size
+    if h is None:
+        raise ExperimentError(
+            f"{exp.source or 'experiment'}: no step_size given (experiment.step_size or "
+            "the step_size argument)"
+        )
+    if not (np.isfinite(h) and h > 0):
+        raise ExperimentError(f"step_size must be a positive number of seconds, got {h!r}")
+    return float(h)
+
+
+def check_experiment(exp, *, step_size: float, nyquist_hz: float | None = None, simulator=None) -> None:
+    """Refuse an experiment that cannot run: excitation at/above a Nyquist frequency, unknown connectors.
+
+    Raises
+    ------
+    ExperimentError
+        Naming the file, the connector or the frequency at fault.
+    """
+    src = exp.source or "experiment"
+    f_max = _KIND_MODULES[exp.kind].max_frequency_hz(exp)
+    limits = [("the communication step", 0.5 / step_size)]
+    if exp.nyquist_hz is not None:
+        limits.append(("experiment.nyquist_hz (a sampled component)", exp.nyquist_hz))
+    if nyquist_hz is not None:
+        limits.append(("the sampled component's Nyquist frequency", nyquist_hz))
+    for what, limit in limits:
+        if f_max >= limit:
+            raise ExperimentError(
+                f"{src}: excitation up to {f_max:g} Hz reaches the Nyquist frequency "
+                f"{limit:g} Hz of {what}; lower the highest frequency below {limit:g} Hz"
+            )
+    names = {"input": list(exp.inputs), "output": list(exp.outputs)}
+    if exp.kind == "runup":
+        names["input"].append(exp.settings.speed_input)
+    for side, listed in names.items():
+        known = getattr(simulator, side + "s", None)
+        if known is None:
+            continue
+        for name in listed:
+            if name not in known:
+                raise ExperimentError(
+                    f"{src}: {side} connector {name!r} is not a system {side} (known: {', '.join(known)})"
+                )
+
+
+def plan(exp, *, step_size: float | None = None) -> tuple[Run, ...]:
+    """The independent runs of the experiment."""
+    return _KIND_MODULES[exp.kind].plan(exp, _step_size(exp, step_size))
+
+
+def frequencies_hz(exp, *, step_size: float | None = None) -> np.ndarray:
+    """Frequencies [Hz] (for ``runup``: speeds [Hz]) at which the experiment reports its result.
+
+    Evaluate a model at these to compare it with the experiment point by point.
+    """
+    h = _step_size(exp, step_size)
+    mod = _KIND_MODULES[exp.kind]
+    return np.asarray(mod.result_frequencies_hz(exp, h), float)
+
+
+def signals(exp, step_size: float | None = None) -> list[dict[str, np.ndarray]]:
+    """Input arrays of every run, in plan order: ``[{connector: (n_steps + 1,) ndarray}, ...]``."""
+    h = _step_size(exp, step_size)
+    mod = _KIND_MODULES[exp.kind]
+    return [mod.excite(exp, run, h) for run in mod.plan(exp, h)]
+
+
+def _reduce_or_fail(mod, exp, run, series, h):
+    try:
+        return mod.reduce(exp, run, series, h)
+    except RotorcosimError as exc:
+        return RunFailure(run.index, str(exc))
+
+
+def analyse(exp, time_series, *, step_size: float | None = None):
+    """Analyse recorded runs (one dict of connector arrays per run, in plan order).
+
+    Returns
+    -------
+    FrfEstimate or UnbalanceResponse
+        Incomplete (``complete = False``) when some runs could not be analysed.
+    """
+    h = _step_size(exp, step_size)
+    mod = _KIND_MODULES[exp.kind]
+    runs = mod.plan(exp, h)
+    if len(time_series) != len(runs):
+        raise ExperimentError(
+            f"{exp.source or 'experiment'}: {len(time_series)} time series given, the "
+            f"experiment has {len(runs)} runs"
+        )
+    parts = [_reduce_or_fail(mod, exp, run, s, h) for run, s in zip(runs, time_series, strict=True)]
+    return mod.combine(exp, runs, parts, h)
+
+
+def _execute(exp, sim, h, run):
+    """One run on a worker: excite, simulate, reduce. Failures come back as :class:`RunFailure`."""
+    mod = _KIND_MODULES[exp.kind]
+    try:
+        series = sim(mod.excite(exp, run, h), step_size=h, n_steps=run.n_steps, outputs=list(exp.outputs))
+    except RotorcosimError as exc:
+        return RunFailure(run.index, f"{run.label}: {exc}")
+    return _reduce_or_fail(mod, exp, run, series, h)
+
+
+def run_experiment(
+    exp,
+    sim,
+    *,
+    step_size: float | None = None,
+    nyquist_hz: float | None = None,
+    scheduler=None,
+    progress: bool = True,
+    n_workers: int | None = None,
+):
+    """Run every independent run of ``exp`` on ``sim`` (in parallel through Dask) and analyse them.
+
+    Parameters
+    ----------
+    exp : Experiment
+    sim : Simulator
+        See :mod:`orchestrator.experiments.simulator`.
+    step_size : float, keyword-only
+        Communication step [s]; default ``exp.step_size``.
+    nyquist_hz : float, keyword-only
+        Nyquist frequency of a sampled component (in addition to ``exp.nyquist_hz``).
+    scheduler, progress, n_workers : keyword-only
+        As in :func:`orchestrator.sweep.map_points`.
+
+    Returns
+    -------
+    FrfEstimate or UnbalanceResponse
+
+    Raises
+    ------
+    ExperimentError
+        The experiment cannot run (Nyquist, unknown connector, no step size).
+    ExperimentIncomplete
+        Some runs failed; ``.partial`` holds what succeeded, marked incomplete.
+    """
+    h = _step_size(exp, step_size)
+    check_experiment(exp, step_size=h, nyquist_hz=nyquist_hz, simulator=sim)
+    mod = _KIND_MODULES[exp.kind]
+    runs = mod.plan(exp, h)
+    parts = map_points(
+        partial(_execute, exp, sim, h),
+        runs,
+        scheduler=scheduler,
+        progress=progress,
+        n_workers=n_workers,
+        description=f"{exp.kind} runs",
+    )
+    result = mod.combine(exp, runs, parts, h)
+    if not result.complete:
+        raise ExperimentIncomplete(f"{exp.source or 'experiment'}: incomplete: {result.reason}", result)
+    return result

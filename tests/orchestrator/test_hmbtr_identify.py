@@ -1,0 +1,45 @@
+"""System identification in co-simulation on examples/hmbtr agrees with the analytic closed loop.
+
+Criterion of issue 4: within 0.5 dB and 3 degrees wherever coherence > 0.95, 5 Hz .. 1 kHz. Linear regime
+(linear force law, bidirectional coil currents, ideal converters), Gauss-Seidel at the controller period.
+"""
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from orchestrator.experiments import load_experiment, run_experiment
+from orchestrator.frf import compare_frf, model_frf
+from orchestrator.linear_providers import loop_from_system
+from orchestrator.master import SystemSimulator, load_system
+
+LINEAR = (("amplifier.coil_current_min", -3.75), ("amplifier.force_law", "linear"),
+          ("controller.quantization", False))
+
+
+def _identified_vs_model(examples, experiment, **changes):
+    exp = load_experiment(examples / "hmbtr" / "experiments" / experiment)
+    if changes:
+        exp = dataclasses.replace(exp, settings=dataclasses.replace(exp.settings, **changes))
+    sim = SystemSimulator(str(examples / "hmbtr"), overrides=LINEAR, algorithm="gauss_seidel")
+    est = run_experiment(exp, sim, scheduler="serial", progress=False)
+    system = load_system(examples / "hmbtr", overrides=dict(LINEAR))
+    ss = loop_from_system(system, step_size=exp.step_size, algorithm="gauss_seidel").state_space()
+    system.close()
+    model = model_frf(ss, est.frequency_hz, inputs=list(ss.input_labels), outputs=list(ss.output_labels))
+    return est, compare_frf(est, model, coherence_min=0.95)
+
+
+def test_stepped_sine_matches_analytic_closed_loop(built_examples):
+    f = np.geomspace(5.0, 1000.0, 9)
+    est, cmp = _identified_vs_model(built_examples, "stepped_sine.toml", frequencies_hz=f)
+    assert cmp.coherent_share > 0.9
+    assert cmp.within(db=0.5, deg=3.0), (cmp.max_error_db, cmp.max_error_deg)
+
+
+def test_multisine_matches_analytic_closed_loop(built_examples):
+    est, cmp = _identified_vs_model(built_examples, "multisine.toml")
+    assert est.frequency_hz.min() <= 5.0 + 1e-9 and est.frequency_hz.max() >= 990.0
+    assert cmp.coherent_share > 0.9
+    assert cmp.within(db=0.5, deg=3.0), (cmp.max_error_db, cmp.max_error_deg)
