@@ -41,3 +41,7 @@ class DatasetError(RotorcosimError):
 
 class ExperimentError(RotorcosimError):
     """An experiment definition cannot be run on the system it is applied to."""
+
+
+class FmuDiscard(FmuStepError):
+    """An FMU returned fmi2Discard from doStep: the master stops at the last completed communication point."""

@@ -304,3 +304,9 @@ class _bind:
 
     def __call__(self, params, h):
         return self.fn(params, h, self.fmu)
+
+    def __eq__(self, other):
+        return isinstance(other, _bind) and (self.fn, self.fmu) == (other.fn, other.fmu)
+
+    def __hash__(self):
+        return hash((self.fn, self.fmu))

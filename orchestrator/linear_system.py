@@ -177,11 +177,33 @@ def frequency_response(sys: control.StateSpace, frequency_hz: np.ndarray) -> np.
     """
     A, B, C, D = (np.asarray(m) for m in (sys.A, sys.B, sys.C, sys.D))
     z = np.exp(1j * 2 * np.pi * np.asarray(frequency_hz, dtype=float) * sys.dt)
-    eye = np.eye(A.shape[0])
-    out = np.empty((len(z), C.shape[0], B.shape[1]), dtype=complex)
-    for k, zk in enumerate(z):
-        out[k] = C @ np.linalg.solve(zk * eye - A, B) + D
-    return out
+    return _frf_matrices(A, B, C, D, z)
+
+
+def _frf_matrices(A, B, C, D, z) -> np.ndarray:
+    """``C (z I - A)^-1 B + D`` for every ``z``; (n_z, p, m).
+
+    Calibration evaluates this thousands of times, so it diagonalizes ``A`` once (``C V diag(1/(z - lam))
+    V^-1 B``) and checks the result against a direct solve at three frequencies; if the eigenvector basis
+    is too ill-conditioned for that (defective ``A``: the shift registers of sampled components have
+    repeated zero poles) it falls back to one batched LAPACK solve over all frequencies.
+    """
+    def direct(zz):
+        M = zz[:, None, None] * np.eye(A.shape[0]) - A
+        X = np.linalg.solve(M, np.broadcast_to(B.astype(complex), (len(zz), *B.shape)))
+        return C @ X + D
+
+    lam, V = np.linalg.eig(A)
+    try:
+        WB = np.linalg.solve(V, B)
+    except np.linalg.LinAlgError:
+        return direct(z)
+    H = ((C @ V)[None, :, :] / (z[:, None, None] - lam[None, None, :])) @ WB + D
+    probe = np.unique(np.linspace(0, len(z) - 1, 3).astype(int))
+    ref = direct(z[probe])
+    if np.abs(H[probe] - ref).max() > 1e-7 * max(np.abs(ref).max(), 1e-300):
+        return direct(z)
+    return H
 
 
 def held_output_form(A: np.ndarray, B: np.ndarray, C: np.ndarray, D: np.ndarray):

@@ -56,7 +56,7 @@ def _fit_job(job):
 
 
 def _map(jobs, *, parallel, scheduler, progress):
-    if not (parallel or scheduler) or len(jobs) < 2:
+    if scheduler == "serial" or not (parallel or scheduler) or len(jobs) < 2:
         return [_fit_job(j) for j in jobs]
     from orchestrator.sweep import map_points
 

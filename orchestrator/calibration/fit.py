@@ -23,7 +23,7 @@ from orchestrator.calibration.loop_model import LoopSpec
 from orchestrator.calibration.residual import FrfData, log_ratio
 
 REGULARIZATION = 1e-3   # weight of the prior rows relative to one data point
-MAX_STARTS = 6
+MAX_STARTS = 4
 
 
 @dataclass(frozen=True)
@@ -97,7 +97,7 @@ def fit_candidate(candidate: Candidate, spec: LoopSpec, target: Target, data: Fr
             return np.concatenate([r, prior])
 
         sol = least_squares(fun, u0, bounds=(lower, upper), x_scale=span, xtol=1e-10, ftol=1e-10,
-                            max_nfev=200 * len(params))
+                            max_nfev=60 * len(params))
         rss = float(np.sum(sol.fun[:n_points] ** 2))
         if best is None or rss < best[0]:
             best = (rss, sol)

@@ -32,6 +32,7 @@ from orchestrator.linear_system import (
 )
 
 Builder = Callable[[Mapping, float], DiscreteComponent]
+_LINEAR_CACHE: dict = {}
 
 
 @dataclass(frozen=True)
@@ -46,7 +47,13 @@ class ComponentModel:
     metadata: Mapping = field(default_factory=dict)
 
     def linear(self, step_size: float) -> DiscreteComponent:
-        comp = self.build(self.parameters, step_size)
+        """The component's discrete model at ``step_size`` (cached: a fit changes one component at a time)."""
+        key = (self.build, tuple(sorted((k, repr(v)) for k, v in self.parameters.items())), step_size)
+        comp = _LINEAR_CACHE.get(key)
+        if comp is None:
+            if len(_LINEAR_CACHE) > 512:
+                _LINEAR_CACHE.clear()
+            comp = _LINEAR_CACHE[key] = self.build(self.parameters, step_size)
         return replace(comp, name=self.name)
 
 

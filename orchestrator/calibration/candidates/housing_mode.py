@@ -26,7 +26,7 @@ class HousingMode(Candidate):
                                       if f_lo < f < f_hi))[:3] or (100.0,)
         return [
             ParameterSpec("frequency_hz", "Hz", guesses, f_lo, f_hi),
-            ParameterSpec("mass", "kg", (mass_ref, 0.3 * mass_ref), 1e-3 * mass_ref, 1e3 * mass_ref),
+            ParameterSpec("mass", "kg", (mass_ref,), 1e-3 * mass_ref, 1e3 * mass_ref),
             ParameterSpec("damping_ratio", "1", (0.05,), 1e-3, 0.5),
         ]
 

@@ -1,0 +1,103 @@
+"""``rotorcosim calibrate SYSTEM --data DATASET_DIR --out DIR`` — find what the model lacks, add it, report.
+
+Writes ``DIR/report.md`` (+ ``overlay.png``, ``residual.png``), ``DIR/calibration.json`` and the augmented
+system ``DIR/augmented/`` (the original system with ``calibrated.ssv`` bound), and prints the JSON of
+DATA_FORMATS.md with ``--json``.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+from orchestrator.commands._system_args import add_system_arguments, system_algorithm
+
+
+def register(sub):
+    p = sub.add_parser(
+        "calibrate",
+        help="fit the model to measured FRFs: trace the residual to missing effects, add them, report",
+        description="Computes the dataset's channels on the system's analytic loop model (the co-simulated "
+        "loop with the master's coupling delays), ranks every candidate effect of the library by a "
+        "bounded regularized fit and the BIC, adds the best while the BIC improves, and writes the "
+        "augmented system, a report and plots.",
+    )
+    p.add_argument("system", help="SSP system: directory with SystemStructure.ssd, or the .ssd")
+    p.add_argument("--data", required=True, help="measured dataset directory (DATA_FORMATS.md, kind frf)")
+    p.add_argument("--out", required=True, help="output directory for the report and the augmented system")
+    add_system_arguments(p)
+    p.add_argument("--step", type=float, default=None, help="communication step [s] (default: the system's)")
+    p.add_argument("--max-effects", type=int, default=4, help="most effects to add (default 4)")
+    p.add_argument("--min-delta-bic", type=float, default=10.0,
+                   help="BIC improvement an effect must bring to be added (default 10)")
+    p.add_argument("--scheduler", default=None,
+                   help="Dask scheduler address for the candidate fits; 'serial' to fit in this process "
+                   "(default: a LocalCluster)")
+    p.set_defaults(func=run)
+    return p
+
+
+def _units(system) -> dict[str, str]:
+    units = {c.name: c.unit for c in system.structure.connectors}
+    return {f"{o}/{i}": f"{units[o]}/{units[i]}" for o in system.outputs for i in system.inputs
+            if units.get(o) and units.get(i)}
+
+
+def run(args) -> dict:
+    from orchestrator.calibration.calibrate import calibrate
+    from orchestrator.calibration.report import result_json, write_report
+    from orchestrator.calibration.system_io import frf_data_from_dataset, write_augmented_system
+    from orchestrator.dataset import read_dataset
+    from orchestrator.errors import DefinitionError
+    from orchestrator.linear_providers import loop_from_system
+    from orchestrator.master import load_system
+    from orchestrator.ssp import parse_overrides
+
+    algorithm = system_algorithm(args.system, args.algorithm)
+    system = load_system(args.system, parameter_set=args.parameter_set, overrides=parse_overrides(args.param))
+    try:
+        step = args.step or system.structure.step_size
+        if not step:
+            raise DefinitionError(args.system, "--step", "the system declares no step size; give --step")
+        dataset = read_dataset(args.data, known_inputs=system.inputs, known_outputs=system.outputs,
+                               expected_units=_units(system), min_points=8)
+        data = frf_data_from_dataset(dataset, step_size=step)
+        spec = loop_from_system(system, step_size=step, algorithm=algorithm)
+        ssd = Path(system.structure.file)
+    finally:
+        system.close()
+    result = calibrate(spec, data, max_effects=args.max_effects, min_delta_bic=args.min_delta_bic,
+                       parallel=args.scheduler != "serial", scheduler=args.scheduler, progress=not args.json)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    augmented = None
+    if result.effects:
+        names = ", ".join(f"{e.fit.candidate} at {e.fit.target}" for e in result.effects)
+        augmented = write_augmented_system(ssd, out / "augmented", result.spec,
+                                           note=f"rotorcosim calibrate against {args.data}: {names}")
+    # Error after, from the written system itself: what a user reloads is what was fitted.
+    after_spec = result.spec
+    if augmented:
+        reloaded = load_system(augmented, parameter_set=args.parameter_set,
+                               overrides=parse_overrides(args.param))
+        try:
+            after_spec = loop_from_system(reloaded, step_size=step, algorithm=algorithm)
+        finally:
+            reloaded.close()
+    channels = list(data.channels)
+    before_H = spec.frf(data.frequency_hz, channels)
+    after_H = after_spec.frf(data.frequency_hz, channels)
+    from orchestrator.calibration.residual import residual
+
+    error_reloaded = residual(data, after_H).error
+    write_report(result, data, out, model_before=before_H, model_after=after_H, system=str(args.system),
+                 dataset=str(args.data), augmented_system=None if augmented is None else str(augmented))
+    payload = result_json(result, augmented_system=None if augmented is None else str(augmented))
+    payload["error_after_reloaded"] = error_reloaded
+    payload["report"] = str(out / "report.md")
+    payload["algorithm"] = algorithm
+    (out / "calibration.json").write_text(json.dumps(payload, indent=2, default=float))
+    found = ", ".join(f"{e['type']} ({e['target']})" for e in payload["effects"]) or "no effect found"
+    payload["summary"] = (f"error {result.error_before:.4g} -> {result.error_after:.4g}: {found}\n"
+                          f"report: {out / 'report.md'}" + (f"\naugmented system: {augmented}" if augmented else ""))
+    return payload

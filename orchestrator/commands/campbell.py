@@ -1,0 +1,46 @@
+"""``rotorcosim campbell ROTOR --speeds-rpm A:B:N [--plot FILE.png]`` — Campbell diagram, critical speeds."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from fmus.errors import DefinitionError
+from fmus.rotor import campbell
+
+
+def _speeds(text: str) -> np.ndarray:
+    try:
+        a, b, n = text.split(":")
+        a, b, n = float(a), float(b), int(n)
+    except ValueError:
+        raise DefinitionError(
+            None, "--speeds-rpm", f"expected A:B:N (rpm, rpm, count), got {text!r}"
+        ) from None
+    if n < 2 or not b > a >= 0:
+        raise DefinitionError(None, "--speeds-rpm", f"need 0 <= A < B and N >= 2, got {text!r}")
+    return np.linspace(a, b, n)
+
+
+def register(sub):
+    p = sub.add_parser("campbell", help="Campbell diagram and critical speeds of a rotor file")
+    p.add_argument("rotor", help="rotor definition TOML")
+    p.add_argument("--speeds-rpm", required=True, help="speed grid A:B:N [rpm]")
+    p.add_argument("--n-modes", type=int, default=12, help="modes tracked per speed (default 12)")
+    p.add_argument("--plot", metavar="FILE.png", help="write the Campbell plot here")
+    p.set_defaults(func=run)
+    return p
+
+
+def run(args) -> dict:
+    rpm = _speeds(args.speeds_rpm)
+    res = campbell(args.rotor, rpm * 2 * np.pi / 60, n_modes=args.n_modes)
+    out = res.to_dict()
+    out["rotor"] = args.rotor
+    if args.plot:
+        from fmus.rotor.plot import plot_campbell
+
+        plot_campbell(res, args.plot, title=args.rotor)
+        out["plot"] = args.plot
+    crit = ", ".join(f"{c:.0f}" for c in res.critical_speeds_rpm) or "none in range"
+    out["summary"] = f"{args.rotor}: forward critical speeds [rpm]: {crit}"
+    return out

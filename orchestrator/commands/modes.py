@@ -1,0 +1,33 @@
+"""``rotorcosim modes ROTOR [--speed-rpm N]`` — natural frequencies, damping ratios and whirl at one speed."""
+
+from __future__ import annotations
+
+import math
+
+from fmus.rotor import modes
+
+
+def register(sub):
+    p = sub.add_parser("modes", help="modes of a rotor file (FE or modal) at one spin speed")
+    p.add_argument("rotor", help="rotor definition TOML (kind = 'fe' or 'modal')")
+    p.add_argument("--speed-rpm", type=float, default=0.0, help="spin speed [rpm] (default 0)")
+    p.add_argument(
+        "--n-modes",
+        type=int,
+        default=None,
+        help="report only the lowest N modes (large FE models: fast Ritz-basis solution)",
+    )
+    p.set_defaults(func=run)
+    return p
+
+
+def run(args) -> dict:
+    res = modes(args.rotor, args.speed_rpm * 2 * math.pi / 60, n_modes=args.n_modes)
+    out = res.to_dict()
+    out["rotor"] = args.rotor
+    lines = [f"{args.rotor} at {args.speed_rpm:g} rpm: {res.n_rigid} rigid-body mode(s)"]
+    lines += [
+        f"  {m['frequency_hz']:10.3f} Hz  zeta {m['damping_ratio']:8.4f}  {m['whirl']}" for m in out["modes"]
+    ]
+    out["summary"] = "\n".join(lines)
+    return out

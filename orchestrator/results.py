@@ -1,0 +1,104 @@
+"""Co-simulation results: a frozen record of time series plus an incremental CSV writer.
+
+CSV layout (DATA_FORMATS.md time series): header ``time_s,<name>,...``, one row per communication point,
+values written with ``repr`` precision (17 significant digits) so a CSV round trip is exact.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+from types import MappingProxyType
+
+import numpy as np
+
+__all__ = ["CoSimResult", "CsvWriter", "read_csv"]
+
+
+@dataclass(frozen=True)
+class CoSimResult:
+    """Result of one co-simulation run.
+
+    Attributes
+    ----------
+    time : ndarray, shape (n_rows,)
+        Communication points [s], ``t0 + n * h``.
+    names : tuple of str
+        Recorded variables (``"component.variable"`` or system connector names).
+    values : ndarray, shape (n_rows, n_vars)
+        Recorded values in the FMU/SSD units of each variable.
+    step_time : mapping
+        Wall time spent in ``fmi2DoStep`` per component [s].
+    wall_time : float
+        Wall time of the stepping loop [s].
+    stopped_early : str or None
+        Why the run ended before the stop time (fmi2Discard), else None.
+    result_file : Path or None
+        CSV written during the run, if any.
+    """
+
+    time: np.ndarray
+    names: tuple[str, ...]
+    values: np.ndarray
+    step_time: MappingProxyType = field(default_factory=lambda: MappingProxyType({}))
+    wall_time: float = 0.0
+    stopped_early: str | None = None
+    result_file: Path | None = None
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        """Column of variable ``name``, shape (n_rows,)."""
+        try:
+            return self.values[:, self.names.index(name)]
+        except ValueError:
+            raise KeyError(f"{name!r} was not recorded (recorded: {', '.join(self.names)})") from None
+
+    @property
+    def n_steps(self) -> int:
+        """Number of completed macro steps."""
+        return len(self.time) - 1
+
+    def to_csv(self, path: str | Path) -> Path:
+        """Write the result as CSV (see the module docstring); return the path."""
+        path = Path(path)
+        with CsvWriter(path, self.names) as writer:
+            writer.write(self.time, self.values)
+        return path
+
+
+class CsvWriter:
+    """Append rows of a time series to a CSV file as a run progresses (context manager)."""
+
+    def __init__(self, path: str | Path, names):
+        self.path = Path(path)
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        self._fh = open(self.path, "w", encoding="utf-8", newline="\n")
+        self._fh.write(",".join(["time_s", *names]) + "\n")
+        self.rows = 0
+
+    def write(self, time: np.ndarray, values: np.ndarray) -> None:
+        """Append rows ``time[i], values[i, :]`` and flush them to disk."""
+        if len(time):
+            block = np.column_stack([time, values])
+            np.savetxt(self._fh, block, delimiter=",", fmt="%.17g")
+            self._fh.flush()
+            self.rows += len(time)
+
+    def close(self) -> None:
+        """Close the file."""
+        if not self._fh.closed:
+            self._fh.close()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+
+def read_csv(path: str | Path) -> CoSimResult:
+    """Read a CSV written by :class:`CsvWriter` back into a :class:`CoSimResult`."""
+    path = Path(path)
+    with open(path, encoding="utf-8") as fh:
+        header = fh.readline().strip().split(",")
+    data = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
+    return CoSimResult(time=data[:, 0], names=tuple(header[1:]), values=data[:, 1:], result_file=path)

@@ -1,0 +1,23 @@
+"""Test FMU: y = k * u, evaluated when y is read (direct feedthrough)."""
+
+from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Real
+
+
+class Gain(Fmi2Slave):
+    """Static gain with true direct feedthrough; ModelStructure lists y depending on u."""
+
+    DEPENDENCIES = {"y": ("u",)}
+    UNITS = {"u": "m", "y": "m"}
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self.k = 1.0
+        self.u = 0.0
+        self.register_variable(Real("k", causality=Fmi2Causality.parameter,
+                                    variability=Fmi2Variability.tunable))
+        self.register_variable(Real("u", causality=Fmi2Causality.input))
+        self.register_variable(Real("y", causality=Fmi2Causality.output,
+                                    getter=lambda: self.k * self.u))
+
+    def do_step(self, current_time, step_size):
+        return True
