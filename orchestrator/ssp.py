@@ -166,6 +166,7 @@ class SystemStructure:
     start_time: float | None = None
     stop_time: float | None = None
     step_size: float | None = None
+    algorithm: str | None = None  # coupling scheme the system declares (annotation), None = Jacobi
     parameter_set: str | None = None
     workdir: Path | None = None
 
@@ -257,7 +258,7 @@ def _resolve_uri(base: Path, uri: str, where: str) -> Path:
 
 
 # ------------------------------------------------------------------------------------------ annotations
-def _step_annotation(path: Path, annotations, attr: str) -> str | None:
+def _step_annotation(path: Path, annotations, attr: str, *, optional: bool = False) -> str | None:
     if annotations is None:
         return None
     for ann in annotations.iterfind(_q("ssc", "Annotation")):
@@ -266,6 +267,8 @@ def _step_annotation(path: Path, annotations, attr: str) -> str | None:
         for child in ann:
             if isinstance(child.tag, str) and child.get(attr) is not None:
                 return child.get(attr)
+        if optional:
+            return None
         raise SspError(
             f"{_where(path, ann)}: annotation {STEP_ANNOTATION!r} needs a child element with "
             f"attribute {attr!r}"
@@ -581,9 +584,14 @@ def _read(ssd: Path, workdir, parameter_set, overrides) -> SystemStructure:
         apply_system_level([ParameterValue(name, value, None, None, f"override {name}={value}")])
 
     de = root.find(_q("ssd", "DefaultExperiment"))
-    start = stop = step = None
+    start = stop = step = algorithm = None
     if de is not None:
         start, stop = _float(ssd, de, "startTime"), _float(ssd, de, "stopTime")
+        algorithm = _step_annotation(ssd, de.find(_q("ssd", "Annotations")), "algorithm", optional=True)
+        if algorithm is not None:
+            algorithm = algorithm.replace("-", "_")
+            if algorithm not in ("jacobi", "gauss_seidel"):
+                raise SspError(f"{ssd}:{de.sourceline}: algorithm {algorithm!r} is not jacobi or gauss-seidel")
         raw = _step_annotation(ssd, de.find(_q("ssd", "Annotations")), "size")
         if raw is not None:
             try:
@@ -604,6 +612,7 @@ def _read(ssd: Path, workdir, parameter_set, overrides) -> SystemStructure:
         start_time=start,
         stop_time=stop,
         step_size=step,
+        algorithm=algorithm,
         parameter_set=set_name,
         workdir=workdir,
     )

@@ -20,7 +20,7 @@ def system_algorithm(path, requested: str | None) -> str:
 
     structure = read_ssp(path)
     try:
-        return (getattr(structure, "algorithm", None) or "jacobi").replace("-", "_")
+        return (structure.algorithm or "jacobi").replace("-", "_")
     finally:
         structure.cleanup()
 

@@ -25,8 +25,9 @@ def register(sub):
     p.add_argument(
         "--algorithm",
         choices=["jacobi", "gauss-seidel", "gauss_seidel"],
-        default="jacobi",
-        help="coupling scheme (default jacobi: one macro-step delay on every connection)",
+        default=None,
+        help="coupling scheme (default: the system's declared one, else jacobi: one macro-step delay on "
+        "every connection)",
     )
     p.add_argument(
         "--out", metavar="FILE.csv", help="write the recorded time series as CSV (written while running)"
@@ -67,6 +68,7 @@ def run(args) -> dict:
                 s.file, "DefaultExperiment annotation org.rotorcosim.step", "no step size: give --step"
             )
         n_steps_for(start, stop, step)
+        args.algorithm = (args.algorithm or s.algorithm or "jacobi").replace("-", "_")
         result = simulate(
             system,
             stop_time=stop,
