@@ -43,6 +43,7 @@ class FitResult:
     error: float
     spec: LoopSpec | None
     message: str = ""
+    physical: Mapping[str, float] | None = None  # values as the user reads them (signed model parameters)
 
 
 def bic(rss: float, n: int, k: int) -> float:
@@ -107,7 +108,8 @@ def fit_candidate(candidate: Candidate, spec: LoopSpec, target: Target, data: Fr
     sigma = _sigmas(params, sol, rss, n_points, values)
     return FitResult(candidate.name, target.label, values, sigma, {p.name: p.unit for p in params},
                      {p.name: p.nominal for p in params}, rss, n_points, k, bic(rss, n_points, k),
-                     float(np.sqrt(rss / data.H.size)), new_spec)
+                     float(np.sqrt(rss / data.H.size)), new_spec,
+                     physical=candidate.physical(spec, target, values))
 
 
 def _sigmas(params, sol, rss, n, values) -> dict[str, float]:

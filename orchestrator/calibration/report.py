@@ -19,7 +19,8 @@ def result_json(result: CalibrationResult, *, augmented_system: str | None) -> d
         effects.append({
             "type": f.candidate,
             "target": f.target,
-            "parameters": dict(f.values),
+            "parameters": dict(f.physical or f.values),
+            "fitted": dict(f.values),
             "uncertainty": dict(f.sigma),
             "units": dict(f.units),
             "nominal": {k: v for k, v in f.nominal.items()},

@@ -62,6 +62,10 @@ class Candidate:
     def apply(self, spec: LoopSpec, target: Target, values: Mapping[str, float]) -> LoopSpec:
         raise NotImplementedError
 
+    def physical(self, spec: LoopSpec, target: Target, values: Mapping[str, float]) -> dict[str, float]:
+        """The fitted values as the user reads them (signed, in the model's own parameters)."""
+        return dict(values)
+
 
 def register(cls: type[Candidate]) -> type[Candidate]:
     """Class decorator adding a candidate to the library."""

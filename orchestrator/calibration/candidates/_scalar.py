@@ -40,11 +40,10 @@ class ScalarParameterCandidate(Candidate):
         if target.data.get("common"):
             return [ParameterSpec("factor", "1", self.ratio_starts, lo, hi, nominal=1.0)]
         v = nominal[0]
-        sign = -1.0 if v < 0 else 1.0
-        # Fit the magnitude in log space; the sign of the nominal value is kept.
+        # Fit the magnitude in log space; the sign of the nominal value is kept (see physical()).
         return [ParameterSpec(target.data["items"][0][1], self.unit,
                               tuple(abs(v) * r for r in self.ratio_starts), abs(v) * lo, abs(v) * hi,
-                              nominal=v if sign > 0 else abs(v))]
+                              nominal=v)]
 
     def apply(self, spec: LoopSpec, target: Target, values: Mapping[str, float]) -> LoopSpec:
         nominal = self._nominal(spec, target)
@@ -55,3 +54,15 @@ class ScalarParameterCandidate(Candidate):
                 new = values[param] * (-1.0 if v < 0 else 1.0)
             spec = spec.with_parameter(comp, param, new)
         return spec
+
+    def physical(self, spec, target, values):
+        """Signed new values of every parameter the target changes (plus the common factor, if any)."""
+        out = {}
+        for (comp, param), v in zip(target.data["items"], self._nominal(spec, target)):
+            if target.data.get("common"):
+                out[f"{comp}.{param}"] = v * values["factor"]
+            else:
+                out[param] = values[param] * (-1.0 if v < 0 else 1.0)
+        if target.data.get("common"):
+            out["factor"] = values["factor"]
+        return out

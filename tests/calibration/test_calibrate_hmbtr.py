@@ -1,0 +1,152 @@
+"""``rotorcosim calibrate`` on HMBTR data with effects the nominal model lacks (issue 5).
+
+Each "measured" dataset comes from a *truth configuration*: the examples/hmbtr system with parameter
+values the nominal one does not have, evaluated by its analytic loop (equal to the co-simulation to
+rounding, tests/orchestrator/test_hmbtr_closed_loop.py) or co-simulated, plus complex measurement noise and
+a band of lost coherence. ``calibrate`` receives only the dataset directory and the nominal system: the
+truth overrides never reach it.
+"""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+from numpy.testing import assert_allclose
+
+from orchestrator.cli import main
+from orchestrator.dataset import write_dataset
+from orchestrator.frf import FrfEstimate
+from orchestrator.linear_providers import loop_from_system
+from orchestrator.master import load_system
+
+H = 2e-4
+FREQ = np.geomspace(5.0, 1000.0, 90)
+LBF_IN = 4.4482216152605 / 0.0254  # N/m per lbf/in
+
+
+def _truth_dataset(system_dir, out, truth: dict, *, noise=0.01, seed=0):
+    system = load_system(system_dir, overrides=truth)
+    try:
+        ss = loop_from_system(system, step_size=H, algorithm="gauss_seidel").state_space()
+    finally:
+        system.close()
+    from orchestrator.linear_system import frequency_response
+
+    Hm = frequency_response(ss, FREQ)  # (n_f, n_out, n_in)
+    rng = np.random.default_rng(seed)
+    coh = np.full(Hm.shape, 0.98)
+    band = (FREQ > 55) & (FREQ < 70)          # a band of lost coherence (e.g. a mains harmonic)
+    coh[band] = 0.6
+    sigma = noise * np.where(band, 5.0, 1.0)[:, None, None]
+    Hm = Hm * (1 + sigma * (rng.normal(size=Hm.shape) + 1j * rng.normal(size=Hm.shape)) / np.sqrt(2))
+    est = FrfEstimate(FREQ, Hm, coh, tuple(ss.input_labels), tuple(ss.output_labels), units="V/V",
+                      kind="multisine")
+    write_dataset(out, est, system="hmbtr", description="synthetic truth configuration")
+    return out
+
+
+def _calibrate(system_dir, data, out, capsys):
+    rc = main(["calibrate", str(system_dir), "--data", str(data), "--out", str(out), "--scheduler",
+               "serial", "--json"])
+    captured = capsys.readouterr()
+    assert rc == 0, captured.err
+    return json.loads(captured.out)
+
+
+@pytest.fixture
+def hmbtr(built_examples):
+    return built_examples / "hmbtr"
+
+
+def test_housing_mode_is_found_with_its_frequency(hmbtr, tmp_path, capsys):
+    truth = {"rotor.pedestal.AMB_NDE.mass": 5.0, "rotor.pedestal.AMB_NDE.frequency_hz": 150.0,
+             "rotor.pedestal.AMB_NDE.damping_ratio": 0.04}
+    data = _truth_dataset(hmbtr, tmp_path / "data", truth)
+    r = _calibrate(hmbtr, data, tmp_path / "cal", capsys)
+    first = r["effects"][0]
+    assert first["type"] == "housing_mode" and "AMB_NDE" in first["target"]
+    assert_allclose(first["parameters"]["frequency_hz"], 150.0, rtol=0.03)
+    assert r["error_after"] <= 0.2 * r["error_before"]
+    assert r["error_after_reloaded"] == pytest.approx(r["error_after"], rel=1e-6)  # the written system
+
+
+def test_actuator_stiffness_change_is_found_within_10_percent(hmbtr, tmp_path, capsys):
+    k_x = -2.6 * LBF_IN  # the thesis's measured k_x (Table 8)
+    truth = {"amplifier.force_law": "linear", "amplifier.position_stiffness": k_x}
+    # The controller's bearing stiffness (~6e4 N/m) dwarfs k_x (2.8e3 N/m nominal): the change moves the
+    # closed-loop FRFs by only ~2 % RMS, so this dataset is quieter (0.2 %) for "after <= 20 % of before"
+    # to be reachable at all.
+    data = _truth_dataset(hmbtr, tmp_path / "data", truth, noise=0.002)
+    r = _calibrate(hmbtr, data, tmp_path / "cal", capsys)
+    first = r["effects"][0]
+    assert first["type"] == "actuator_stiffness"
+    assert_allclose(first["parameters"]["position_stiffness"], k_x, rtol=0.10)
+    assert r["error_after"] <= 0.2 * r["error_before"]
+
+
+def test_extra_delay_is_found_within_20_us(hmbtr, tmp_path, capsys):
+    data = _truth_dataset(hmbtr, tmp_path / "data", {"controller.extra_delay": 120e-6})
+    r = _calibrate(hmbtr, data, tmp_path / "cal", capsys)
+    first = r["effects"][0]
+    assert first["type"] == "time_delay"
+    assert abs(first["parameters"]["delay"] - 120e-6) < 20e-6
+    assert r["error_after"] <= 0.2 * r["error_before"]
+
+
+def test_added_mass_is_found_within_10_percent(hmbtr, tmp_path, capsys):
+    data = _truth_dataset(hmbtr, tmp_path / "data", {"rotor.added_mass.AMB_NDE": 0.4})
+    r = _calibrate(hmbtr, data, tmp_path / "cal", capsys)
+    first = r["effects"][0]
+    assert first["type"] == "added_mass" and "AMB_NDE" in first["target"]
+    assert_allclose(first["parameters"]["mass"], 0.4, rtol=0.10)
+    assert r["error_after"] <= 0.2 * r["error_before"]
+
+
+def test_two_effects_together_are_both_found(hmbtr, tmp_path, capsys):
+    truth = {"rotor.pedestal.AMB_DE.mass": 8.0, "rotor.pedestal.AMB_DE.frequency_hz": 30.0,
+             "rotor.pedestal.AMB_DE.damping_ratio": 0.05, "controller.extra_delay": 100e-6}
+    data = _truth_dataset(hmbtr, tmp_path / "data", truth)
+    r = _calibrate(hmbtr, data, tmp_path / "cal", capsys)
+    found = {e["type"]: e for e in r["effects"]}
+    assert {"housing_mode", "time_delay"} <= set(found)
+    assert_allclose(found["housing_mode"]["parameters"]["frequency_hz"], 30.0, rtol=0.03)
+    assert abs(found["time_delay"]["parameters"]["delay"] - 100e-6) < 20e-6
+    assert r["error_after"] <= 0.2 * r["error_before"]
+    assert (tmp_path / "cal" / "report.md").is_file() and (tmp_path / "cal" / "overlay.png").is_file()
+
+
+def test_data_the_model_fits_within_noise_gives_no_effect(hmbtr, tmp_path, capsys):
+    data = _truth_dataset(hmbtr, tmp_path / "data", {}, noise=0.02, seed=3)
+    r = _calibrate(hmbtr, data, tmp_path / "cal", capsys)
+    assert r["effects"] == [] and r["no_effect_found"]
+    assert r["augmented_system"] is None
+    assert "No effect found" in (tmp_path / "cal" / "report.md").read_text()
+
+
+def test_thesis_case_housing_modes_and_measured_kx_from_cosimulated_multisine(hmbtr, tmp_path, capsys):
+    """HMBTR thesis Sect. 3.7: housing modes near 30 and 150 Hz and k_x -2.6 instead of -9.03 lbf/in.
+
+    The data are co-simulated (nonlinear-capable FMUs, 16-bit converters: quantization noise included)
+    with the closed-loop multisine experiment the example ships; the report must name the effects.
+    """
+    from orchestrator.experiments import load_experiment
+    from orchestrator.experiments.identify import identify
+    from orchestrator.master import SystemSimulator
+
+    truth = {"rotor.pedestal.AMB_DE.mass": 8.0, "rotor.pedestal.AMB_DE.frequency_hz": 30.0,
+             "rotor.pedestal.AMB_DE.damping_ratio": 0.05, "rotor.pedestal.AMB_NDE.mass": 6.0,
+             "rotor.pedestal.AMB_NDE.frequency_hz": 150.0, "rotor.pedestal.AMB_NDE.damping_ratio": 0.04,
+             "amplifier.force_law": "linear", "amplifier.position_stiffness": -2.6 * LBF_IN}
+    sim = SystemSimulator(str(hmbtr), overrides=tuple(sorted(truth.items())), algorithm="gauss_seidel")
+    identify(load_experiment(hmbtr / "experiments" / "multisine.toml"), sim, tmp_path / "data",
+             scheduler="serial", progress=False)
+    r = _calibrate(hmbtr, tmp_path / "data", tmp_path / "cal", capsys)
+    housings = sorted(e["parameters"]["frequency_hz"] for e in r["effects"] if e["type"] == "housing_mode")
+    assert len(housings) == 2
+    assert_allclose(housings, [30.0, 150.0], rtol=0.03)
+    assert "actuator_stiffness" in {e["type"] for e in r["effects"]}
+    assert r["error_after"] <= 0.2 * r["error_before"]
+    report = (tmp_path / "cal" / "report.md").read_text()
+    assert "housing_mode" in report and "actuator_stiffness" in report
