@@ -5,7 +5,9 @@ libcosim's SSP loader understands a subset of SSP 1.0, so :func:`export_flat` wr
 * no system-level connectors: connections to system outputs are dropped (those outputs are recorded from
   their source connector, with the connection's transformation applied afterwards); a connection *from* a
   system input is refused, since libcosim cannot drive system inputs — put a source component in the
-  system instead;
+  system instead, or hold the system inputs at constants (``system_inputs={"name": value}``: each input
+  they drive is then left unconnected and given the transformed value as its start value; our master
+  feeds 0 to system inputs it is given nothing for);
 * every component-to-component connection is kept, its linear transformation and the unit conversion
   folded into one ``ssc:LinearTransformation`` (connectors are written without units);
 * the resolved parameter values (all bindings, parameter set, overrides) are written inline per component;
@@ -68,15 +70,46 @@ def _value_xml(type_: str, value) -> str:
     return f"<ssv:String value={quoteattr(str(value))}/>"
 
 
-def export_flat(system: System, out_dir: str | Path) -> Path:
+def _held_inputs(system: System, system_inputs) -> dict[str, list]:
+    """Per component: (Variable, value) start values for the inputs driven by constant system inputs."""
+    s = system.structure
+    if system_inputs is not None:
+        unknown = sorted(set(system_inputs) - set(system.inputs))
+        if unknown:
+            raise WiringError(f"{s.file}: {unknown} are not system inputs (those are {list(system.inputs)})")
+    held: dict[str, list] = {}
+    for link in system.links:
+        if link.start_element is not None or link.end_element is None:
+            continue
+        if system_inputs is None or link.start_connector not in system_inputs:
+            raise WiringError(
+                f"{s.file}: system input {link.start!r} drives {link.end!r}; libcosim cannot "
+                "drive system-level inputs (excite the system from a source component instead, "
+                "or hold it constant with system_inputs=)"
+            )
+        var = system.descriptions[link.end_element].variables[link.end_connector]
+        value = system_inputs[link.start_connector]
+        if var.type == "Real":
+            value = link.factor * float(value) + link.offset
+        held.setdefault(link.end_element, []).append((var, value))
+    return held
+
+
+def export_flat(system: System, out_dir: str | Path, *, system_inputs=None) -> Path:
     """Write the system as an SSP subset libcosim loads (see the module docstring).
 
     Parameters
     ----------
     system : System
-        From :func:`orchestrator.master.load_system`.
+        From :func:`orchestrator.master.load_system`, with its parameter set and overrides: the
+        resolved values are written inline.
     out_dir : path-like
         Directory to write ``SystemStructure.ssd`` and ``resources/*.fmu`` into.
+    system_inputs : mapping of str to value, optional
+        Constant value of every system input (``dict.fromkeys(system.inputs, 0.0)`` reproduces our
+        master run without inputs). The component inputs they drive are left unconnected and given
+        ``factor * value + offset`` (with the unit conversion) as start value. Without it, a system
+        input that drives a component is refused.
 
     Returns
     -------
@@ -86,17 +119,13 @@ def export_flat(system: System, out_dir: str | Path) -> Path:
     Raises
     ------
     WiringError
-        A system input drives a component, or a component has a step multiple.
+        A system input drives a component and ``system_inputs`` is not given or lacks it, a name in
+        ``system_inputs`` is not a system input, or a component has a step multiple.
     """
+    s = system.structure
+    held = _held_inputs(system, system_inputs)
     out = Path(out_dir)
     (out / "resources").mkdir(parents=True, exist_ok=True)
-    s = system.structure
-    for link in system.links:
-        if link.start_element is None and link.end_element is not None:
-            raise WiringError(
-                f"{s.file}: system input {link.start!r} drives {link.end!r}; libcosim cannot "
-                "drive system-level inputs (excite the system from a source component instead)"
-            )
     copies: dict[Path, str] = {}
     components = []
     for comp in s.components:
@@ -116,7 +145,7 @@ def export_flat(system: System, out_dir: str | Path) -> Path:
             f"<ssc:{desc.variables[v].type}/></ssd:Connector>"
             for v in sorted(used)
         )
-        values = start_values(desc, comp.name, s.parameters[comp.name])
+        values = start_values(desc, comp.name, s.parameters[comp.name]) + held.get(comp.name, [])
         params = "".join(
             f"<ssv:Parameter name={quoteattr(var.name)}>{_value_xml(var.type, value)}</ssv:Parameter>"
             for var, value in values

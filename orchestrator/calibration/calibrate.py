@@ -14,6 +14,7 @@ lowers the RSS by about ``k`` noise variances, far less than the ``k ln N`` pena
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -77,6 +78,14 @@ def calibrate(spec: LoopSpec, data: FrfData, *, candidates: list[Candidate] | No
               scheduler: str | None = None, progress: bool = False) -> CalibrationResult:
     """Find the effects that ``spec`` lacks to explain ``data``; see the module docstring."""
     candidates = library() if candidates is None else candidates
+    if parallel and scheduler is None:
+        # One LocalCluster for every round, instead of one per round (seconds of start-up each).
+        from dask.distributed import Client, LocalCluster
+
+        with LocalCluster(n_workers=min(2, os.cpu_count() or 1), threads_per_worker=1,
+                          processes=True) as cluster, Client(cluster) as client:
+            return calibrate(spec, data, candidates=candidates, max_effects=max_effects,
+                             min_delta_bic=min_delta_bic, parallel=True, scheduler=client, progress=progress)
     channels = list(data.channels)
     current = spec
     res0 = residual(data, current.frf(data.frequency_hz, channels))
