@@ -30,6 +30,9 @@ def register(sub):
     p.add_argument("--max-effects", type=int, default=4, help="most effects to add (default 4)")
     p.add_argument("--min-delta-bic", type=float, default=10.0,
                    help="BIC improvement an effect must bring to be added (default 10)")
+    p.add_argument("--verify-experiment", metavar="EXP.toml", default=None,
+                   help="also co-simulate this experiment on the augmented system and report its error "
+                   "against the data (the re-run with the real FMUs)")
     p.add_argument("--scheduler", default=None,
                    help="Dask scheduler address for the candidate fits; 'serial' to fit in this process "
                    "(default: a LocalCluster)")
@@ -90,10 +93,20 @@ def run(args) -> dict:
     from orchestrator.calibration.residual import residual
 
     error_reloaded = residual(data, after_H).error
+    verified = None
+    if args.verify_experiment:
+        verified = _verify(args, augmented or Path(args.system), data, out, algorithm)
     write_report(result, data, out, model_before=before_H, model_after=after_H, system=str(args.system),
                  dataset=str(args.data), augmented_system=None if augmented is None else str(augmented))
+    if verified is not None:
+        with open(out / "report.md", "a") as fh:
+            fh.write(f"## Re-run in co-simulation\n\n`{args.verify_experiment}` co-simulated on the augmented "
+                     f"system with the real FMUs: error against the data {verified:.4g} (analytic model: "
+                     f"{error_reloaded:.4g}). Its dataset: `{out / 'verification_dataset'}`.\n")
     payload = result_json(result, augmented_system=None if augmented is None else str(augmented))
     payload["error_after_reloaded"] = error_reloaded
+    if verified is not None:
+        payload["error_after_cosimulated"] = verified
     payload["report"] = str(out / "report.md")
     payload["algorithm"] = algorithm
     (out / "calibration.json").write_text(json.dumps(payload, indent=2, default=float))
@@ -101,3 +114,25 @@ def run(args) -> dict:
     payload["summary"] = (f"error {result.error_before:.4g} -> {result.error_after:.4g}: {found}\n"
                           f"report: {out / 'report.md'}" + (f"\naugmented system: {augmented}" if augmented else ""))
     return payload
+
+
+def _verify(args, system_dir, data, out: Path, algorithm: str) -> float:
+    """Co-simulate the experiment on ``system_dir`` and return its error against ``data``."""
+    import numpy as np
+
+    from orchestrator.calibration.residual import residual
+    from orchestrator.errors import DatasetError
+    from orchestrator.experiments import load_experiment
+    from orchestrator.experiments.identify import identify
+    from orchestrator.master import SystemSimulator
+    from orchestrator.ssp import parse_overrides
+
+    exp = load_experiment(args.verify_experiment)
+    sim = SystemSimulator(str(system_dir), parameter_set=args.parameter_set,
+                          overrides=tuple(sorted(parse_overrides(args.param).items())), algorithm=algorithm)
+    est, _ = identify(exp, sim, out / "verification_dataset", scheduler=args.scheduler, progress=not args.json)
+    if est.frequency_hz.shape != data.frequency_hz.shape or not np.allclose(est.frequency_hz, data.frequency_hz):
+        raise DatasetError(f"{args.verify_experiment}: its frequencies differ from the data's; verification "
+                           "needs the experiment that produced the data")
+    H = np.stack([est.H[:, est.outputs.index(o), est.inputs.index(i)] for i, o in data.channels], axis=1)
+    return residual(data, H).error
