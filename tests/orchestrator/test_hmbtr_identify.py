@@ -43,3 +43,30 @@ def test_multisine_matches_analytic_closed_loop(built_examples):
     assert est.frequency_hz.min() <= 5.0 + 1e-9 and est.frequency_hz.max() >= 990.0
     assert cmp.coherent_share > 0.9
     assert cmp.within(db=0.5, deg=3.0), (cmp.max_error_db, cmp.max_error_deg)
+
+
+def test_plant_recovered_from_closed_loop_multisine_matches_open_loop_model(built_examples):
+    """G = (I - T_ye K)^-1 T_ye from the co-simulated closed-loop multisine and the controller's FRF
+    equals the analytic loop without the controller (rotor + amplifier + sensor gain), 0.5 dB / 3 deg."""
+    from orchestrator.frf import FrfEstimate, plant_from_closed_loop
+    from orchestrator.open_loop import controller_frf, plant_loop
+
+    est, _ = _identified_vs_model(built_examples, "multisine.toml")
+    system = load_system(built_examples / "hmbtr", overrides=dict(LINEAR))
+    spec = loop_from_system(system, step_size=2e-4, algorithm="gauss_seidel")
+    system.close()
+    ks = float(spec.component("controller").parameters["sensor_gain"])
+    K = controller_frf(spec, "controller", est.frequency_hz, inputs=["ch_1.y", "ch_2.y"],
+                       outputs=["ch_1.u", "ch_2.u"], input_scale=ks)      # sensor volts -> command volts
+    T = est.H[:, [est.outputs.index("y_DE_x"), est.outputs.index("y_NDE_x")]][
+        :, :, [est.inputs.index("exc_DE_x"), est.inputs.index("exc_NDE_x")]]
+    G = plant_from_closed_loop(T, -K)   # our law carries its restoring sign: u = K y + e
+    recovered = FrfEstimate(est.frequency_hz, G, est.coherence, ("exc_DE_x", "exc_NDE_x"),
+                            ("y_DE_x", "y_NDE_x"), kind="recovered")
+    plant = plant_loop(spec, "controller", commands={"exc_DE_x": "ch_1.u", "exc_NDE_x": "ch_2.u"},
+                       measurements={"y_DE_x": ("ch_1.y", ks), "y_NDE_x": ("ch_2.y", ks)}).state_space()
+    model = model_frf(plant, est.frequency_hz, inputs=list(plant.input_labels),
+                      outputs=list(plant.output_labels))
+    cmp = compare_frf(recovered, model, coherence_min=0.95)
+    assert cmp.coherent_share > 0.9
+    assert cmp.within(db=0.5, deg=3.0), (cmp.max_error_db, cmp.max_error_deg)
