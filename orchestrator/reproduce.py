@@ -54,7 +54,7 @@ def _select(result, key: str, file: Path, field: str):
             value = value[int(part)] if isinstance(value, (list, tuple)) else value[part]
         except (KeyError, IndexError, ValueError, TypeError):
             raise DefinitionError(file, field, f"key {key!r} not in the runner's result "
-                                  f"(has: {sorted(result) if isinstance(result, dict) else type(result)})")
+                                  f"(has: {sorted(result) if isinstance(result, dict) else type(result)})") from None
     return value
 
 

@@ -46,7 +46,7 @@ class ResidualFeatures:
                  f"({100 * np.median(self.delay_fraction):.0f} % of the phase error)"]
         if self.resonances_hz:
             parts.append("residual poles at " + ", ".join(f"{f:.1f} Hz (zeta {z:.3f})" for f, z in
-                                                          zip(self.resonances_hz, self.resonance_damping)))
+                                                          zip(self.resonances_hz, self.resonance_damping, strict=True)))
         if self.peak_hz:
             parts.append("largest residual peaks at " + ", ".join(f"{f:.1f}" for f in self.peak_hz) + " Hz")
         return "; ".join(parts)
@@ -113,7 +113,7 @@ def characterize(res: Residual, *, max_order: int = 4) -> ResidualFeatures:
                     res_z.append(zeta)
     # Merge poles found on several channels/orders (within 3 %).
     merged: list[tuple[float, float]] = []
-    for fn, z in sorted(zip(res_f, res_z)):
+    for fn, z in sorted(zip(res_f, res_z, strict=True)):
         if merged and fn < merged[-1][0] * 1.03:
             continue
         merged.append((fn, z))

@@ -75,7 +75,7 @@ def fit_candidate(candidate: Candidate, spec: LoopSpec, target: Target, data: Fr
     n_points = 2 * data.H.size
 
     def model_of(u):
-        values = {p.name: _from_u(p, ui) for p, ui in zip(params, u)}
+        values = {p.name: _from_u(p, ui) for p, ui in zip(params, u, strict=True)}
         return values, candidate.apply(spec, target, values)
 
     best = None
@@ -83,7 +83,7 @@ def fit_candidate(candidate: Candidate, spec: LoopSpec, target: Target, data: Fr
     if start:
         starts.insert(0, tuple(start[p.name] for p in params))
     for start in starts:
-        u0 = np.clip(np.array([_to_u(p, v) for p, v in zip(params, start)]), lower + 1e-9 * span,
+        u0 = np.clip(np.array([_to_u(p, v) for p, v in zip(params, start, strict=True)]), lower + 1e-9 * span,
                      upper - 1e-9 * span)
 
         def fun(u, u0=u0):

@@ -35,7 +35,7 @@ def plot_residual(res_before, res_after, path: str | Path) -> Path:
     """Log-magnitude [dB] and phase [deg] error against frequency, before and after."""
     fig, axes = plt.subplots(2, 1, figsize=(7, 5.5), sharex=True)
     for res, label, style in ((res_before, "before", "C1"), (res_after, "after", "C0")):
-        for c, ch in enumerate(res.channels):
+        for c in range(len(res.channels)):
             kw = {"color": style, "alpha": 0.8, "lw": 1}
             lab = f"{label}" if c == 0 else None
             axes[0].semilogx(res.frequency_hz, res.log_magnitude_error_db[:, c], label=lab, **kw)

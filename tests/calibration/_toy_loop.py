@@ -4,8 +4,9 @@ Plant: m x'' = k_i i + k_x x (negative stiffness k_x > 0), ZOH at h. Controller:
 optional fractional extra delay, excitation e added to its output. Output: the sensor signal g x.
 """
 
-import numpy as np
 from types import MappingProxyType
+
+import numpy as np
 
 from fmus.rotor.linear import zoh_discretize
 from orchestrator.calibration.loop_model import ComponentModel, LoopSpec
@@ -30,18 +31,19 @@ def controller_builder(p, h):
     L = n + 2  # shift register of past v
     # state: [y_{k-1}, v_{k-1}, ..., v_{k-L}]
     nx = 1 + L
-    A = np.zeros((nx, nx)); B = np.zeros((nx, 1)); C = np.zeros((1, nx)); D = np.zeros((1, 1))
+    A, B, C, D = np.zeros((nx, nx)), np.zeros((nx, 1)), np.zeros((1, nx)), np.zeros((1, 1))
     dv_dy, dv_dyprev = -(kp + kd / h) * g, kd / h  # the stored y_{k-1} already carries g
     # v_k = dv_dy * x_k + dv_dyprev' * y_{k-1}, stored y is g x
-    A[0, :] = 0.0; B[0, 0] = g
+    B[0, 0] = g
     # new v_{k} goes into slot 1; slots shift
-    A[1, 0] = dv_dyprev; B[1, 0] = dv_dy
+    A[1, 0], B[1, 0] = dv_dyprev, dv_dy
     for j in range(2, nx):
         A[j, j - 1] = 1.0
     # output u_k = (1 - a) v_{k-n} + a v_{k-n-1}; v_k itself is not a state yet at time k
     def put(lag, w):
         if lag == 0:
-            C[0, 0] += w * dv_dyprev; D[0, 0] += w * dv_dy
+            C[0, 0] += w * dv_dyprev
+            D[0, 0] += w * dv_dy
         else:
             C[0, lag] += w
     put(n, 1 - a)

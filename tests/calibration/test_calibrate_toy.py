@@ -6,12 +6,11 @@ The "measured" FRFs come from a truth loop with an effect the nominal loop lacks
 
 import numpy as np
 import pytest
+from _toy_loop import nominal_spec
 from numpy.testing import assert_allclose
 
 from orchestrator.calibration.calibrate import calibrate
 from orchestrator.calibration.residual import FrfData
-
-from _toy_loop import nominal_spec
 
 FREQ = np.logspace(np.log10(5.0), np.log10(1000.0), 80)
 CHANNELS = (("exc", "y"),)

@@ -47,7 +47,7 @@ class ScalarParameterCandidate(Candidate):
 
     def apply(self, spec: LoopSpec, target: Target, values: Mapping[str, float]) -> LoopSpec:
         nominal = self._nominal(spec, target)
-        for (comp, param), v in zip(target.data["items"], nominal):
+        for (comp, param), v in zip(target.data["items"], nominal, strict=True):
             if target.data.get("common"):
                 new = v * values["factor"]
             else:
@@ -58,7 +58,7 @@ class ScalarParameterCandidate(Candidate):
     def physical(self, spec, target, values):
         """Signed new values of every parameter the target changes (plus the common factor, if any)."""
         out = {}
-        for (comp, param), v in zip(target.data["items"], self._nominal(spec, target)):
+        for (comp, param), v in zip(target.data["items"], self._nominal(spec, target), strict=True):
             if target.data.get("common"):
                 out[f"{comp}.{param}"] = v * values["factor"]
             else:
