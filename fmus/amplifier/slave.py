@@ -11,10 +11,11 @@ from __future__ import annotations
 from dataclasses import fields
 
 import numpy as np
-from pythonfmu import Fmi2Causality, Fmi2Initial, Fmi2Slave, Fmi2Variability, Real, String
+from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, String
 
 from fmus.amplifier.amplifier_actuator import AmplifierActuator
 from fmus.amplifier.parameters import AmplifierParameters
+from fmus.fmi_variables import DeclaredVariables
 
 N_AXES = 4
 
@@ -39,7 +40,7 @@ PARAMETER_UNITS = {
 }
 
 
-class AmplifierActuatorFmu(Fmi2Slave):
+class AmplifierActuatorFmu(DeclaredVariables, Fmi2Slave):
     """Four amplifier-actuator axes: control voltage and displacement in, force and currents out."""
 
     author = "rotorcosim"
@@ -48,8 +49,7 @@ class AmplifierActuatorFmu(Fmi2Slave):
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
         defaults = AmplifierParameters()
-        self.fmi_units: dict[str, str] = {}
-        self.fmi_dependencies: dict[str, list[str]] = {}
+        self._init_declarations()
         self._params = {f.name: getattr(defaults, f.name) for f in fields(AmplifierParameters)}
         self._u = np.zeros(N_AXES)
         self._x = np.zeros(N_AXES)
@@ -129,24 +129,6 @@ class AmplifierActuatorFmu(Fmi2Slave):
                 Fmi2Causality.output,
                 getter=lambda k=k: float(self._ensure().i2[k]),
             )
-
-    def _real(self, name, unit, description, causality, *, variability=None, getter, setter=None, depends=()):
-        initial = Fmi2Initial.calculated if causality == Fmi2Causality.output else None
-        self.register_variable(
-            Real(
-                name,
-                causality=causality,
-                description=description,
-                variability=variability,
-                initial=initial,
-                getter=getter,
-                setter=setter,
-            ),
-            nested=False,
-        )
-        self.fmi_units[name] = unit
-        if causality == Fmi2Causality.output:
-            self.fmi_dependencies[name] = list(depends)
 
     def _set_param(self, name, value):
         self._params[name] = value

@@ -15,10 +15,11 @@ from __future__ import annotations
 from dataclasses import fields
 
 import numpy as np
-from pythonfmu import Boolean, Fmi2Causality, Fmi2Initial, Fmi2Slave, Fmi2Variability, Integer, Real, String
+from pythonfmu import Boolean, Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real, String
 
 from fmus.controller.parameters import N_CHANNELS, ControllerParameters
 from fmus.controller.sampled import SampledController
+from fmus.fmi_variables import DeclaredVariables
 
 PARAMETERS = {
     "sample_period": (Real, "s", "controller sampling period"),
@@ -34,7 +35,7 @@ PARAMETERS = {
 }
 
 
-class ControllerFmu(Fmi2Slave):
+class ControllerFmu(DeclaredVariables, Fmi2Slave):
     """Sampled AMB controller: displacements and excitations in, control voltages and sensor signals out."""
 
     author = "rotorcosim"
@@ -44,8 +45,7 @@ class ControllerFmu(Fmi2Slave):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
-        self.fmi_units: dict[str, str] = {}
-        self.fmi_dependencies: dict[str, list[str]] = {}
+        self._init_declarations()
         defaults = ControllerParameters()
         self._params = {f.name: getattr(defaults, f.name) for f in fields(ControllerParameters)}
         self._y = np.zeros(N_CHANNELS)
@@ -106,23 +106,6 @@ class ControllerFmu(Fmi2Slave):
                 getter=lambda k=k: float(self._params["sensor_gain"] * self._y[k]),
                 depends=[f"{c}.y"],
             )
-
-    def _real(self, name, unit, description, causality, *, getter, setter=None, depends=()):
-        initial = Fmi2Initial.calculated if causality == Fmi2Causality.output else None
-        self.register_variable(
-            Real(
-                name,
-                causality=causality,
-                description=description,
-                initial=initial,
-                getter=getter,
-                setter=setter,
-            ),
-            nested=False,
-        )
-        self.fmi_units[name] = unit
-        if causality == Fmi2Causality.output:
-            self.fmi_dependencies[name] = list(depends)
 
     def _set_param(self, name, value):
         self._params[name] = value

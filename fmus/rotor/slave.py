@@ -22,8 +22,9 @@ import json
 from pathlib import Path
 
 import numpy as np
-from pythonfmu import Fmi2Causality, Fmi2Initial, Fmi2Slave, Fmi2Variability, Real
+from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability
 
+from fmus.fmi_variables import DeclaredVariables
 from fmus.rotor.linear import LinearRotorModel, zoh_discretize
 from fmus.rotor.modifications import apply_modifications, modification_parameters
 
@@ -90,7 +91,7 @@ def _unit(name: str) -> str:
     return "m"
 
 
-class RotorFmu(Fmi2Slave):
+class RotorFmu(DeclaredVariables, Fmi2Slave):
     """Linear rotor (state space, speed-dependent gyroscopics) with force inputs at stations."""
 
     author = "rotorcosim"
@@ -98,8 +99,7 @@ class RotorFmu(Fmi2Slave):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
-        self.fmi_units: dict[str, str] = {}
-        self.fmi_dependencies: dict[str, list[str]] = {}
+        self._init_declarations()
         self.nominal_model = load_model_npz(Path(self.resources) / MODEL_FILE)
         self.model = self.nominal_model
         m = self.model
@@ -206,24 +206,6 @@ class RotorFmu(Fmi2Slave):
         self._key = None
         self._mods_dirty = False
         self._apply_initial_state()
-
-    def _real(self, name, unit, description, causality, *, variability=None, getter, setter=None, depends=()):
-        initial = Fmi2Initial.calculated if causality == Fmi2Causality.output else None
-        self.register_variable(
-            Real(
-                name,
-                causality=causality,
-                description=description,
-                variability=variability,
-                initial=initial,
-                getter=getter,
-                setter=setter,
-            ),
-            nested=False,
-        )
-        self.fmi_units[name] = unit
-        if causality == Fmi2Causality.output:
-            self.fmi_dependencies[name] = list(depends)
 
     def _set_u(self, k, v):
         self._u[k] = v

@@ -7,7 +7,6 @@ Criterion of issue 4: within 0.5 dB and 3 degrees wherever coherence > 0.95, 5 H
 import dataclasses
 
 import numpy as np
-import pytest
 
 from orchestrator.experiments import load_experiment, run_experiment
 from orchestrator.frf import compare_frf, model_frf
