@@ -15,7 +15,11 @@ libcosim's SSP loader understands a subset of SSP 1.0, so :func:`export_flat` wr
 
 libcosim takes times as integer nanoseconds: the macro step must be a whole number of ns. Its fixed-step
 algorithm couples like our ``jacobi`` scheme. It exposes no values before its first step, so the result
-of :func:`run_libcosim` starts at ``t0 + h``.
+of :func:`run_libcosim` starts at ``t0 + h``. It hands each FMU the step
+``to_double(t_n + h) - to_double(t_n)`` (its ``slave_instance::do_step``), which differs from ``h`` by a few
+ulps from the third step on; an FMU whose discretization depends on the step (a ZOH matrix exponential)
+then departs from our master at rounding level, and an unstable closed loop amplifies that (HMBTR under
+Jacobi, ``tests/orchestrator/test_libcosim_hmbtr.py``).
 
 A crash inside libcosim kills the process: :func:`run_libcosim_isolated` runs it in a subprocess
 (``python -m orchestrator.libcosim``) and reads the CSV back.
@@ -212,7 +216,14 @@ def _probes(system: System, names):
 
 
 def run_libcosim(
-    system: System | str | Path, *, stop_time: float, step_size: float, record=None, start_time: float = 0.0
+    system: System | str | Path,
+    *,
+    stop_time: float,
+    step_size: float,
+    record=None,
+    start_time: float = 0.0,
+    parameter_set: str | None = None,
+    system_inputs=None,
 ) -> CoSimResult:
     """Run ``system`` in libcosim (in this process) and record variables after every step.
 
@@ -226,6 +237,10 @@ def run_libcosim(
         Names as for :func:`orchestrator.master.simulate` (default: system outputs).
     start_time : float
         Only 0 is supported (libcosim's SSP execution starts at 0).
+    parameter_set : str, optional
+        As for :func:`load_system`; only with a path (a loaded system has its parameters resolved).
+    system_inputs : mapping of str to value, optional
+        Constant system inputs, as for :func:`export_flat`.
 
     Returns
     -------
@@ -238,7 +253,9 @@ def run_libcosim(
 
     own = not isinstance(system, System)
     if own:
-        system = load_system(system)
+        system = load_system(system, parameter_set=parameter_set)
+    elif parameter_set is not None:
+        raise WiringError("parameter_set applies to a path; a loaded System has its parameters resolved")
     workdir = Path(tempfile.mkdtemp(prefix="rotorcosim-libcosim-"))
     try:
         if start_time != 0.0:
@@ -246,7 +263,7 @@ def run_libcosim(
         n_steps = n_steps_for(start_time, stop_time, step_size)
         names = tuple(record) if record is not None else system.outputs
         probes = _probes(system, names)
-        export_flat(system, workdir)
+        export_flat(system, workdir, system_inputs=system_inputs)
         log_output_level(CosimLogLevel.ERROR)
         try:
             execution = CosimExecution.from_ssp_file(str(workdir), step_size=step_size_ns(step_size))
@@ -282,9 +299,18 @@ def run_libcosim(
 
 
 def run_libcosim_isolated(
-    path: str | Path, *, stop_time: float, step_size: float, record=None, timeout: float = 600.0
+    path: str | Path,
+    *,
+    stop_time: float,
+    step_size: float,
+    record=None,
+    timeout: float = 600.0,
+    parameter_set: str | None = None,
+    system_inputs=None,
 ) -> CoSimResult:
     """:func:`run_libcosim` in a subprocess, so that a libcosim crash cannot kill the caller.
+
+    ``system_inputs`` values must be numbers (they pass through the command line as ``repr``).
 
     Raises
     ------
@@ -307,6 +333,10 @@ def run_libcosim_isolated(
         ]
         for name in record or ():
             cmd += ["--record", name]
+        if parameter_set is not None:
+            cmd += ["--parameter-set", parameter_set]
+        for name, value in (system_inputs or {}).items():
+            cmd += ["--input", f"{name}={float(value)!r}"]
         proc = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout, check=False)
         if proc.returncode != 0 or not csv.exists():
             last = (proc.stderr.strip().splitlines() or ["(no message)"])[-1]
@@ -317,18 +347,36 @@ def run_libcosim_isolated(
 
 
 def main(argv=None) -> int:
-    """``python -m orchestrator.libcosim SYSTEM --stop-time T --step H --out FILE.csv [--record NAME]``."""
+    """``python -m orchestrator.libcosim SYSTEM --stop-time T --step H --out FILE.csv [--record NAME]
+    [--parameter-set NAME] [--input NAME=VALUE]``."""
     parser = argparse.ArgumentParser(prog="python -m orchestrator.libcosim")
     parser.add_argument("system")
     parser.add_argument("--stop-time", type=float, required=True)
     parser.add_argument("--step", type=float, required=True)
     parser.add_argument("--out", required=True)
     parser.add_argument("--record", action="append")
+    parser.add_argument("--parameter-set")
+    parser.add_argument("--input", action="append", metavar="NAME=VALUE", help="constant system input")
     args = parser.parse_args(argv)
+    inputs = None
+    if args.input:
+        inputs = {}
+        for item in args.input:
+            name, sep, value = item.partition("=")
+            if not sep:
+                parser.error(f"--input {item!r}: expected NAME=VALUE")
+            inputs[name] = float(value)
     from fmus.errors import RotorcosimError
 
     try:
-        result = run_libcosim(args.system, stop_time=args.stop_time, step_size=args.step, record=args.record)
+        result = run_libcosim(
+            args.system,
+            stop_time=args.stop_time,
+            step_size=args.step,
+            record=args.record,
+            parameter_set=args.parameter_set,
+            system_inputs=inputs,
+        )
     except RotorcosimError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
