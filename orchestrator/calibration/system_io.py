@@ -62,6 +62,80 @@ def frf_data_from_dataset(dataset, *, step_size: float) -> FrfData:
     return FrfData(f, np.stack(H, axis=1), np.stack(coh, axis=1), tuple(chans))
 
 
+def frf_data_from_timeseries(dataset, *, step_size: float, inputs, outputs, segments: int = 8) -> FrfData:
+    """H1 FRFs (and coherence) of a time-series dataset, one excited input per file.
+
+    Each file (channel) must hold ``time_s``, one system input that carries the excitation (the channel's
+    ``input``, or the only system input column that varies) and the system outputs. The H1 estimate uses Welch
+    averaging over ``segments`` Hann segments (scipy.signal), on the bins below the Nyquist frequency of the
+    model's communication step; the sample period must equal that step.
+
+    Raises
+    ------
+    DatasetError
+        Wrong sample period, no or several excited inputs in a file, files on different grids.
+    """
+    from orchestrator.frf import h1_estimate
+
+    H, coh, chans, grid = [], [], [], None
+    for c in dataset.channels:
+        file = Path(dataset.path) / c.file
+        dt = np.diff(c.time_s)
+        if not np.allclose(dt, step_size, rtol=1e-6, atol=0):
+            raise DatasetError(f"{file}: column time_s: sample period {dt.mean():g} s differs from the model's "
+                               f"communication step {step_size:g} s")
+        excited = [c.input] if c.input else [n for n in inputs if n in c.columns and np.ptp(c.columns[n]) > 0]
+        if len(excited) != 1:
+            raise DatasetError(f"{file}: needs exactly one excited system input per file, found {excited or 'none'}")
+        u = c.columns[excited[0]]
+        nper = max(16, len(u) // segments)
+        for out in outputs:
+            if out not in c.columns:
+                continue
+            f, h, g = h1_estimate(u, c.columns[out], fs=1.0 / step_size, nperseg=nper)
+            keep = (f > 0) & (f < 0.5 / step_size)
+            if grid is None:
+                grid = f[keep]
+            elif grid.shape != f[keep].shape or not np.allclose(grid, f[keep]):
+                raise DatasetError(f"{file}: column time_s: record length differs from the other files'")
+            H.append(h[keep])
+            coh.append(g[keep])
+            chans.append((excited[0], out))
+    if not chans:
+        raise DatasetError(f"{dataset.path}: no system output column in any file")
+    return FrfData(grid, np.stack(H, axis=1), np.stack(coh, axis=1), tuple(chans))
+
+
+def timeseries_residual(spec: LoopSpec, dataset, *, step_size: float, inputs, outputs) -> dict:
+    """Time-domain residual of ``spec`` against each file: RMS and its spectrum per output.
+
+    The model is driven with the file's measured system inputs (the analytic loop, from rest). Returns
+    ``{file: {output: {"rms": float, "relative_rms": float, "frequency_hz": ..., "psd": ...}}}``.
+    """
+    import control
+    from scipy import signal
+
+    ss = spec.state_space()
+    ins, outs = list(ss.input_labels), list(ss.output_labels)
+    result = {}
+    for c in dataset.channels:
+        U = np.zeros((len(ins), len(c.time_s)))
+        for name in inputs:
+            if name in c.columns and name in ins:
+                U[ins.index(name)] = c.columns[name]
+        _, Y = control.forced_response(ss, T=np.arange(len(c.time_s)) * step_size, U=U)
+        per = {}
+        for out in outputs:
+            if out in c.columns and out in outs:
+                r = c.columns[out] - Y[outs.index(out)]
+                f, psd = signal.welch(r, fs=1.0 / step_size, nperseg=min(len(r), 1024))
+                ref = np.sqrt(np.mean(c.columns[out] ** 2)) or 1.0
+                rms = float(np.sqrt(np.mean(r ** 2)))
+                per[out] = {"rms": rms, "relative_rms": rms / ref, "frequency_hz": f, "psd": psd}
+        result[c.file] = per
+    return result
+
+
 def final_values(spec: LoopSpec) -> dict[tuple[str, str], float]:
     """The last value of every parameter a spec's changes touched."""
     out: dict[tuple[str, str], float] = {}

@@ -49,7 +49,11 @@ def _units(system) -> dict[str, str]:
 def run(args) -> dict:
     from orchestrator.calibration.calibrate import calibrate
     from orchestrator.calibration.report import result_json, write_report
-    from orchestrator.calibration.system_io import frf_data_from_dataset, write_augmented_system
+    from orchestrator.calibration.system_io import (
+        frf_data_from_dataset,
+        frf_data_from_timeseries,
+        write_augmented_system,
+    )
     from orchestrator.dataset import read_dataset
     from orchestrator.errors import DefinitionError
     from orchestrator.linear_providers import loop_from_system
@@ -64,9 +68,14 @@ def run(args) -> dict:
             raise DefinitionError(args.system, "--step", "the system declares no step size; give --step")
         dataset = read_dataset(args.data, known_inputs=system.inputs, known_outputs=system.outputs,
                                expected_units=_units(system), min_points=8)
-        data = frf_data_from_dataset(dataset, step_size=step)
+        if dataset.kind == "timeseries":
+            data = frf_data_from_timeseries(dataset, step_size=step, inputs=system.inputs,
+                                            outputs=system.outputs)
+        else:
+            data = frf_data_from_dataset(dataset, step_size=step)
         spec = loop_from_system(system, step_size=step, algorithm=algorithm)
         ssd = Path(system.structure.file)
+        system_io_inputs, system_io_outputs = system.inputs, system.outputs
     finally:
         system.close()
     result = calibrate(spec, data, max_effects=args.max_effects, min_delta_bic=args.min_delta_bic,
@@ -103,6 +112,8 @@ def run(args) -> dict:
             fh.write(f"## Re-run in co-simulation\n\n`{args.verify_experiment}` co-simulated on the augmented "
                      f"system with the real FMUs: error against the data {verified:.4g} (analytic model: "
                      f"{error_reloaded:.4g}). Its dataset: `{out / 'verification_dataset'}`.\n")
+    if dataset.kind == "timeseries":
+        _timeseries_section(out, spec, after_spec, dataset, step, system_io_inputs, system_io_outputs)
     payload = result_json(result, augmented_system=None if augmented is None else str(augmented))
     payload["error_after_reloaded"] = error_reloaded
     if verified is not None:
@@ -136,3 +147,35 @@ def _verify(args, system_dir, data, out: Path, algorithm: str) -> float:
                            "needs the experiment that produced the data")
     H = np.stack([est.H[:, est.outputs.index(o), est.inputs.index(i)] for i, o in data.channels], axis=1)
     return residual(data, H).error
+
+
+def _timeseries_section(out: Path, before, after, dataset, step, inputs, outputs) -> None:
+    """Append the time-domain residual (RMS and spectrum, before and after) to the report, with a plot."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from orchestrator.calibration.system_io import timeseries_residual
+
+    res_b = timeseries_residual(before, dataset, step_size=step, inputs=inputs, outputs=outputs)
+    res_a = timeseries_residual(after, dataset, step_size=step, inputs=inputs, outputs=outputs)
+    fig, ax = plt.subplots(figsize=(7, 4))
+    lines = ["## Time-domain residual", "", "| file | output | RMS before | RMS after | relative before | after |",
+             "|---|---|---|---|---|---|"]
+    for file, per in res_b.items():
+        for o, rb in per.items():
+            ra = res_a[file][o]
+            lines.append(f"| {file} | {o} | {rb['rms']:.3g} | {ra['rms']:.3g} | {rb['relative_rms']:.3g} | "
+                         f"{ra['relative_rms']:.3g} |")
+            ax.semilogy(rb["frequency_hz"], rb["psd"], "C1", lw=0.8)
+            ax.semilogy(ra["frequency_hz"], ra["psd"], "C0", lw=0.8)
+    ax.set_xlabel("frequency [Hz]")
+    ax.set_ylabel("residual PSD [unit^2/Hz]")
+    ax.set_title("residual spectrum: before (orange), after (blue)")
+    fig.tight_layout()
+    fig.savefig(out / "residual_spectrum.png", dpi=110)
+    plt.close(fig)
+    lines += ["", "![residual spectrum](residual_spectrum.png)", ""]
+    with open(out / "report.md", "a") as fh:
+        fh.write("\n".join(lines))

@@ -150,3 +150,40 @@ def test_thesis_case_housing_modes_and_measured_kx_from_cosimulated_multisine(hm
     assert r["error_after"] <= 0.2 * r["error_before"]
     report = (tmp_path / "cal" / "report.md").read_text()
     assert "housing_mode" in report and "actuator_stiffness" in report
+
+
+def test_timeseries_dataset_with_a_housing_mode_is_calibrated(hmbtr, tmp_path, capsys):
+    """Time series (one excited input per file, random excitation, output noise): H1 FRFs feed the same
+    calibration; the report gains the time-domain residual and its spectrum before and after."""
+    import control
+
+    truth = {"rotor.pedestal.AMB_NDE.mass": 5.0, "rotor.pedestal.AMB_NDE.frequency_hz": 150.0,
+             "rotor.pedestal.AMB_NDE.damping_ratio": 0.04}
+    system = load_system(hmbtr, overrides=truth)
+    ss = loop_from_system(system, step_size=H, algorithm="gauss_seidel").state_space()
+    system.close()
+    rng = np.random.default_rng(7)
+    n = 2 ** 15
+    t = np.arange(n) * H
+    data = tmp_path / "data"
+    data.mkdir()
+    channels = []
+    for k, name in enumerate(ss.input_labels):
+        U = np.zeros((len(ss.input_labels), n))
+        U[k] = 0.05 * rng.normal(size=n)
+        _, Y = control.forced_response(ss, T=t, U=U)
+        Y = Y + 1e-5 * rng.normal(size=Y.shape)  # about 1 % of the response
+        cols = {"time_s": t, **{i: U[j] for j, i in enumerate(ss.input_labels)},
+                **{o: Y[j] for j, o in enumerate(ss.output_labels)}}
+        file = f"run_{name}.csv"
+        header = ",".join(cols)
+        np.savetxt(data / file, np.column_stack(list(cols.values())), delimiter=",", header=header, comments="")
+        channels.append(f'[[channels]]\nfile = "{file}"\ninput = "{name}"\nunits = "V"\n')
+    (data / "dataset.toml").write_text('[experiment]\nkind = "timeseries"\nsystem = "hmbtr"\n\n' + "\n".join(channels))
+    r = _calibrate(hmbtr, data, tmp_path / "cal", capsys)
+    first = r["effects"][0]
+    assert first["type"] == "housing_mode" and "AMB_NDE" in first["target"]
+    assert_allclose(first["parameters"]["frequency_hz"], 150.0, rtol=0.03)
+    report = (tmp_path / "cal" / "report.md").read_text()
+    assert "Time-domain residual" in report and (tmp_path / "cal" / "residual_spectrum.png").is_file()
+    assert r["error_after"] <= 0.5 * r["error_before"]
