@@ -1,0 +1,1 @@
+"""Design studies that fan out over many model evaluations (through Dask)."""
