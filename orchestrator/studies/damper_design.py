@@ -45,8 +45,8 @@ def sample_designs(n: int, materials: list[str], *, seed: int = 0) -> list[Dampe
 
 def _evaluate_chunk(job):
     system_file, parameter_set, designs, speeds = job
-    from fmus.support.pmb_rotor import load_system, load_unbalances
     from fmus.support.material import load_material
+    from fmus.support.pmb_rotor import load_system, load_unbalances
 
     system = load_system(system_file, parameter_set=parameter_set)
     unbalances = load_unbalances(system_file, parameter_set=parameter_set)
