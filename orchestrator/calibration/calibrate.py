@@ -97,7 +97,10 @@ def calibrate(spec: LoopSpec, data: FrfData, *, candidates: list[Candidate] | No
     k_total = 0
     while len(accepted) < max_effects:
         feats = characterize(res)
-        jobs = [(c, current, t, data, feats) for c in candidates for t in c.targets(current)]
+        # An accepted effect is refitted jointly with the others, never added a second time.
+        done = {(a[0].name, a[1].label) for a in accepted}
+        jobs = [(c, current, t, data, feats) for c in candidates for t in c.targets(current)
+                if (c.name, t.label) not in done]
         fits = sorted(_map(jobs, parallel=parallel, scheduler=scheduler, progress=progress),
                       key=lambda f: f.bic)
         # BIC of a fit counts only its own parameters; add those already accepted.

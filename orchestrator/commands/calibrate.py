@@ -22,7 +22,8 @@ def register(sub):
         "bounded regularized fit and the BIC, adds the best while the BIC improves, and writes the "
         "augmented system, a report and plots.",
     )
-    p.add_argument("system", help="SSP system: directory with SystemStructure.ssd, or the .ssd")
+    p.add_argument("system", help="SSP system (directory with SystemStructure.ssd, or the .ssd), or a PMB "
+                   "system.toml (examples/pmb_viscoelastic: unbalance-response datasets)")
     p.add_argument("--data", required=True, help="measured dataset directory (DATA_FORMATS.md, kind frf)")
     p.add_argument("--out", required=True, help="output directory for the report and the augmented system")
     add_system_arguments(p)
@@ -47,6 +48,8 @@ def _units(system) -> dict[str, str]:
 
 
 def run(args) -> dict:
+    if str(args.system).endswith(".toml"):
+        return _run_pmb(args)
     from orchestrator.calibration.calibrate import calibrate
     from orchestrator.calibration.report import result_json, write_report
     from orchestrator.calibration.system_io import (
@@ -179,3 +182,43 @@ def _timeseries_section(out: Path, before, after, dataset, step, inputs, outputs
     lines += ["", "![residual spectrum](residual_spectrum.png)", ""]
     with open(out / "report.md", "a") as fh:
         fh.write("\n".join(lines))
+
+
+def _run_pmb(args) -> dict:
+    """Calibration of a PMB ``system.toml`` against an unbalance-response dataset."""
+    from orchestrator.calibration.calibrate import calibrate
+    from orchestrator.calibration.pmb_model import (
+        PmbCalibrationModel,
+        frf_data_from_unbalance,
+        write_calibrated_parameter_set,
+    )
+    from orchestrator.calibration.report import result_json, write_report
+    from orchestrator.calibration.residual import residual
+    from orchestrator.dataset import read_dataset
+
+    pset = args.parameter_set or "design"
+    model = PmbCalibrationModel.load(args.system, parameter_set=pset)
+    dataset = read_dataset(args.data, min_points=8)
+    data = frf_data_from_unbalance(dataset, model)
+    result = calibrate(model, data, max_effects=args.max_effects, min_delta_bic=args.min_delta_bic,
+                       parallel=args.scheduler != "serial", scheduler=args.scheduler, progress=not args.json)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    augmented, after = None, result.spec
+    if result.effects:
+        names = ", ".join(f"{e.fit.candidate} at {e.fit.target}" for e in result.effects)
+        augmented = write_calibrated_parameter_set(result.spec, out / "augmented",
+                                                   note=f"rotorcosim calibrate against {args.data}: {names}")
+        after = PmbCalibrationModel.load(augmented, parameter_set="calibrated")
+    channels = list(data.channels)
+    after_H = after.frf(data.frequency_hz, channels)
+    write_report(result, data, out, model_before=model.frf(data.frequency_hz, channels), model_after=after_H,
+                 system=str(args.system), dataset=str(args.data),
+                 augmented_system=None if augmented is None else f"{augmented} (parameter set 'calibrated')")
+    payload = result_json(result, augmented_system=None if augmented is None else str(augmented))
+    payload["error_after_reloaded"] = residual(data, after_H).error
+    payload["report"] = str(out / "report.md")
+    (out / "calibration.json").write_text(json.dumps(payload, indent=2, default=float))
+    found = ", ".join(f"{e['type']} ({e['target']})" for e in payload["effects"]) or "no effect found"
+    payload["summary"] = f"error {result.error_before:.4g} -> {result.error_after:.4g}: {found}"
+    return payload
