@@ -727,7 +727,7 @@ class Master:
 
     def _gather(self, probe, out) -> np.ndarray:
         slots, factor, offset = probe
-        np.take(self.signals, slots, out=out)
+        self.signals.take(slots, out=out)  # the method: a third of np.take's overhead
         if factor is not None:
             out *= factor
             out += offset
