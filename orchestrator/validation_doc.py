@@ -56,4 +56,6 @@ def generate(examples_root: str | Path, *, notes_root: str | Path | None = None)
         if notes_root and (notes_root / f"{spec.parent.name}.md").is_file():
             parts.append((notes_root / f"{spec.parent.name}.md").read_text())
         parts.append("")
+    if notes_root and (notes_root / "_checks.md").is_file():
+        parts.append((notes_root / "_checks.md").read_text())
     return "\n".join(parts)
