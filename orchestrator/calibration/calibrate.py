@@ -20,7 +20,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from orchestrator.calibration.candidates import Candidate, Target, library
-from orchestrator.calibration.characterize import ResidualFeatures, characterize
+from orchestrator.calibration.characterize import ResidualFeatures, characterize, frequency_shift
 from orchestrator.calibration.fit import FitResult, bic, fit_candidate
 from orchestrator.calibration.loop_model import LoopSpec
 from orchestrator.calibration.residual import FrfData, Residual, residual
@@ -64,13 +64,18 @@ def _map(jobs, *, parallel, scheduler, progress):
     return map_points(_fit_job, jobs, scheduler=scheduler, progress=progress)
 
 
-def _evidence(fit: FitResult, bic_before: float, feats: ResidualFeatures, second: FitResult | None) -> str:
+def _evidence(fit: FitResult, bic_before: float, feats: ResidualFeatures, second: FitResult | None,
+              shift: tuple[float, float] | None = None) -> str:
     vals = ", ".join(f"{k} = {v:.4g} +/- {fit.sigma.get(k, float('nan')):.2g} {fit.units.get(k, '')}"
                      for k, v in fit.values.items())
     runner = "" if second is None else (f"; next best {second.candidate} at {second.target} "
                                         f"(delta BIC {second.bic - fit.bic:+.1f})")
+    shift_text = ""
+    if shift is not None and shift[1] > 0.2 and abs(shift[0] - 1.0) > 0.005:
+        shift_text = (f"; the data's frequencies at {shift[0]:.3f} times the model's would explain "
+                      f"{100 * shift[1]:.0f} % of the log-magnitude error (a stiffness error common to the machine)")
     return (f"{fit.candidate} at {fit.target}: {vals}; BIC {bic_before:.1f} -> {fit.bic:.1f}{runner}. "
-            f"Residual before: {feats.describe()}.")
+            f"Residual before: {feats.describe()}{shift_text}.")
 
 
 def calibrate(spec: LoopSpec, data: FrfData, *, candidates: list[Candidate] | None = None,
@@ -115,7 +120,11 @@ def calibrate(spec: LoopSpec, data: FrfData, *, candidates: list[Candidate] | No
         cand = next(c for c in candidates if c.name == best.candidate)
         target = next(t for t in cand.targets(current) if t.label == best.target)
         second = next((f for f in fits[1:] if (f.candidate, f.target) != (best.candidate, best.target)), None)
-        effect = AcceptedEffect(best, feats, ranking, _evidence(best, current_bic, feats, second))
+        try:
+            shift = frequency_shift(current, data)
+        except Exception:  # noqa: BLE001 - evidence only; a model that cannot be evaluated there has none
+            shift = None
+        effect = AcceptedEffect(best, feats, ranking, _evidence(best, current_bic, feats, second, shift))
         accepted.append((cand, target, effect))
         k_total += best.k
         current = best.spec

@@ -123,3 +123,30 @@ def characterize(res: Residual, *, max_order: int = 4) -> ResidualFeatures:
     peaks.sort(key=lambda i: -mag[i])
     return ResidualFeatures(gain, delay, frac, tuple(m[0] for m in merged), tuple(m[1] for m in merged),
                             tuple(float(f[i]) for i in peaks[:5]))
+
+
+def frequency_shift(spec, data, *, span: float = 0.25, points: int = 51) -> tuple[float, float]:
+    """Uniform frequency ratio data/model that best explains the data, and the error share it removes.
+
+    Compares ``ln|H_measured(f)|`` with ``ln|H_model(f / r)|`` (coherence-weighted) for ``r`` in
+    ``[1/(1+span), 1+span]``: a stiffness error common to the whole machine shows as one ratio ``r`` (the data's
+    resonances at ``r`` times the model's) that explains most of the magnitude error.
+    Returns ``(r, fraction of the log-magnitude error removed)``.
+    """
+    w = data.weights()
+    f = data.frequency_hz
+    channels = list(data.channels)
+    meas = np.log(np.abs(data.H))
+    nyq = 0.5 / getattr(spec, "step_size", np.inf) if getattr(spec, "step_size", None) else np.inf
+
+    def err(alpha):
+        fa = f * alpha
+        if fa.max() >= nyq:
+            return np.inf
+        return float(np.sum(w * (meas - np.log(np.abs(spec.frf(fa, channels)))) ** 2))
+
+    alphas = np.geomspace(1.0 / (1.0 + span), 1.0 + span, points)
+    errors = np.array([err(a) for a in alphas])
+    base = err(1.0)
+    best = int(np.argmin(errors))
+    return float(1.0 / alphas[best]), (0.0 if base == 0 else max(0.0, 1.0 - errors[best] / base))

@@ -58,3 +58,15 @@ def test_data_the_model_fits_within_noise_gives_no_effect(seed):
     result = calibrate(nominal_spec(), _measure(nominal_spec(), noise=0.02, seed=seed))
     assert result.effects == ()
     assert result.error_after == result.error_before
+
+
+def test_frequency_shift_of_a_uniformly_stiffer_machine_is_measured():
+    """Scaling every stiffness and gain of the toy loop's plant by s^2 scales its frequencies by s."""
+    from orchestrator.calibration.characterize import frequency_shift
+
+    nominal = nominal_spec()
+    truth = nominal.with_parameter("plant", "mass", 4.0 / 1.1 ** 2)   # frequencies up by 10 %
+    data = _measure(truth)
+    ratio, share = frequency_shift(nominal, data)
+    assert ratio == pytest.approx(1.1, rel=0.01)
+    assert share > 0.5
