@@ -43,7 +43,8 @@ PROVIDERS: dict[str, Provider] = {}
 
 @functools.lru_cache(maxsize=64)
 def _fmu_inputs_outputs(fmu: Path) -> tuple[tuple[str, ...], tuple[str, ...], dict]:
-    md = read_model_description(str(fmu))
+    # validate=False: a third-party FMU with a sloppy description must still get a clear "no linear model".
+    md = read_model_description(str(fmu), validate=False)
     ins = tuple(v.name for v in md.modelVariables if v.causality == "input" and v.type == "Real")
     outs = tuple(v.name for v in md.modelVariables if v.causality == "output" and v.type == "Real")
     starts = {v.name: v.start for v in md.modelVariables if v.causality == "parameter"}
@@ -235,7 +236,7 @@ def fmu_kind(fmu: Path) -> str:
     the rotor model file), or its modelName for any other FMU."""
     from fmus.rotor.slave import MODEL_FILE
 
-    name = read_model_description(str(fmu)).modelName
+    name = read_model_description(str(fmu), validate=False).modelName
     if name in PROVIDERS:
         return name
     with zipfile.ZipFile(fmu) as z:
