@@ -35,7 +35,8 @@ PEDESTAL_DEFAULTS = {"mass": 0.0, "frequency_hz": 100.0, "damping_ratio": 0.05}
 
 def force_stations(model: LinearRotorModel) -> list[str]:
     """Stations with a force input, in input order (``AMB_DE.Fx`` -> ``AMB_DE``)."""
-    return list(dict.fromkeys(name.rsplit(".", 1)[0] for name in model.inputs))
+    return list(dict.fromkeys(name.rsplit(".", 1)[0] for name in model.inputs
+                              if name.rsplit(".", 1)[-1] in ("Fx", "Fy")))
 
 
 def mass_stations(model: LinearRotorModel) -> list[str]:

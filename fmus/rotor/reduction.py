@@ -10,6 +10,12 @@ Guyan needs the slave DOFs restrained (``K_ss`` non-singular).
 
 Speed-dependent support coefficients are frozen at ``speed`` (the ``A0 + Omega A1`` contract only carries
 the gyroscopic speed dependence).
+
+Base translation: the FE coordinates are relative to a frame that may accelerate (a ship, a shaker). A frame
+acceleration ``a`` along x (y) loads every DOF with the inertial force ``-M r a``, ``r`` the rigid translation
+along x (y); the reduced models carry it as inputs ``base.ax`` (and ``base.ay``) [m/s^2], so displacement
+outputs are relative to the frame. (Base rotation terms - Coriolis, gyroscopic coupling with the frame's
+angular velocity, parametric stiffness - are not in the linear model.)
 """
 
 from __future__ import annotations
@@ -35,7 +41,22 @@ def _io_rows(model: RotorModel, inputs, outputs, planar):
     return in_names, np.array(in_dofs), out_names, np.array(out_dofs)
 
 
-def _state_space(Mr, Cr, Gr, Kr, Tin, Tout, in_names, out_names, description, metadata):
+def _base_loads(model: RotorModel, T: np.ndarray, planar: bool) -> tuple[list[str], np.ndarray]:
+    """Reduced inertial loads ``T^T (-M r)`` of a unit frame acceleration along x (and y); (r, 1 or 2)."""
+    names, cols = [], []
+    for c in ("x",) if planar else ("x", "y"):
+        rvec = np.zeros(model.n_dofs)
+        rvec[[model.dof(n, c) for n in range(model.n_nodes)]] = 1.0
+        names.append(f"base.a{c}")
+        cols.append(T.T @ (-model.M @ rvec))
+    return names, np.column_stack(cols)
+
+
+def _state_space(Mr, Cr, Gr, Kr, Tin, Tout, in_names, out_names, description, metadata, base=None):
+    if base is not None:
+        base_names, base_loads = base
+        Tin = np.hstack([Tin, base_loads])
+        in_names = list(in_names) + base_names
     r = Mr.shape[0]
     cho = sla.cho_factor(Mr)
     A0 = np.zeros((2 * r, 2 * r))
@@ -94,6 +115,7 @@ def modal_reduction(
         out_names,
         f"{model.name}: modal truncation to {n_modes} modes",
         {"method": "modal"},
+        base=_base_loads(model, phi, planar),
     )
 
 
@@ -125,4 +147,5 @@ def guyan_reduction(
         out_names,
         f"{model.name}: Guyan reduction to {master.size} DOFs",
         {"method": "guyan"},
+        base=_base_loads(model, T, planar),
     )

@@ -123,11 +123,13 @@ class RotorFmu(DeclaredVariables, Fmi2Slave):
         self._disp = [k for k, name in enumerate(m.outputs) if _unit(name) == "m"]
         self._x0_disp = np.zeros(len(self._disp))
 
+        base_meta = {name: (unit, text) for name, unit, text in BASE_INPUTS}
         for k, name in enumerate(m.inputs):
+            unit, text = base_meta.get(name, (_unit(name), f"force on the rotor at {name.rsplit('.', 1)[0]}"))
             self._real(
                 name,
-                _unit(name),
-                f"force on the rotor at {name.rsplit('.', 1)[0]}",
+                unit,
+                text,
                 Fmi2Causality.input,
                 getter=lambda k=k: float(self._u[k]),
                 setter=lambda v, k=k: self._set_u(k, v),
@@ -141,6 +143,8 @@ class RotorFmu(DeclaredVariables, Fmi2Slave):
             setter=self._set_speed,
         )
         for k, (name, unit, text) in enumerate(BASE_INPUTS):
+            if name in m.inputs:  # the model uses it (frame translation of an FE rotor): registered above
+                continue
             self._real(
                 name,
                 unit,
