@@ -73,9 +73,10 @@ def _rotor_build(params: Mapping, h: float, fmu: Path) -> DiscreteComponent:
     B = np.zeros((Ad.shape[0], len(ins)))
     D = np.zeros((len(model.outputs), len(ins)))
     for j, name in enumerate(ins):
-        if name in model.inputs:
-            B[:, j] = Bd[:, model.inputs.index(name)]
-            D[:, j] = model.D[:, model.inputs.index(name)]
+        base = name[:-4] if name.endswith("_ext") else name  # an external force acts like the bearing's
+        if base in model.inputs:
+            B[:, j] = Bd[:, model.inputs.index(base)]
+            D[:, j] = model.D[:, model.inputs.index(base)]
     return DiscreteComponent("rotor", Ad, B, np.asarray(model.C), D, ins, tuple(model.outputs))
 
 

@@ -124,6 +124,10 @@ class RotorFmu(DeclaredVariables, Fmi2Slave):
         self._x0_disp = np.zeros(len(self._disp))
 
         base_meta = {name: (unit, text) for name, unit, text in BASE_INPUTS}
+        # Two inputs per force: the bearing's (wired to the actuator) and an external one (disturbance,
+        # impact hammer, unbalance) at the same station; the model sees their sum, self._u.
+        self._u_main = np.zeros(n_in)
+        self._u_ext = np.zeros(n_in)
         for k, name in enumerate(m.inputs):
             unit, text = base_meta.get(name, (_unit(name), f"force on the rotor at {name.rsplit('.', 1)[0]}"))
             self._real(
@@ -131,9 +135,18 @@ class RotorFmu(DeclaredVariables, Fmi2Slave):
                 unit,
                 text,
                 Fmi2Causality.input,
-                getter=lambda k=k: float(self._u[k]),
+                getter=lambda k=k: float(self._u_main[k]),
                 setter=lambda v, k=k: self._set_u(k, v),
             )
+            if name.rsplit(".", 1)[-1] in ("Fx", "Fy"):
+                self._real(
+                    f"{name}_ext",
+                    "N",
+                    f"external force at {name.rsplit('.', 1)[0]} (disturbance, impact, unbalance), added to {name}",
+                    Fmi2Causality.input,
+                    getter=lambda k=k: float(self._u_ext[k]),
+                    setter=lambda v, k=k: self._set_u_ext(k, v),
+                )
         self._real(
             "speed",
             "rad/s",
@@ -212,7 +225,13 @@ class RotorFmu(DeclaredVariables, Fmi2Slave):
         self._apply_initial_state()
 
     def _set_u(self, k, v):
-        self._u[k] = v
+        self._u_main[k] = v
+        self._u[k] = v + self._u_ext[k]
+        self._dirty = True
+
+    def _set_u_ext(self, k, v):
+        self._u_ext[k] = v
+        self._u[k] = self._u_main[k] + v
         self._dirty = True
 
     def _set_speed(self, v):

@@ -69,3 +69,11 @@ def test_plant_recovered_from_closed_loop_multisine_matches_open_loop_model(buil
     cmp = compare_frf(recovered, model, coherence_min=0.95)
     assert cmp.coherent_share > 0.9
     assert cmp.within(db=0.5, deg=3.0), (cmp.max_error_db, cmp.max_error_deg)
+
+
+def test_impact_hammer_compliance_matches_analytic_closed_loop(built_examples):
+    """Half-sine hits at the NDE bearing station through the rotor FMU's external-force input."""
+    est, cmp = _identified_vs_model(built_examples, "impact.toml")
+    band = (est.frequency_hz >= 5.0) & (est.frequency_hz <= 1000.0)
+    assert cmp.mask[band].mean() > 0.9
+    assert cmp.within(db=0.5, deg=3.0), (cmp.max_error_db, cmp.max_error_deg)
