@@ -34,14 +34,15 @@ def _truth_dataset(system_dir, out, truth: dict, *, noise=0.01, seed=0):
         system.close()
     from orchestrator.linear_system import frequency_response
 
-    Hm = frequency_response(ss, FREQ)  # (n_f, n_out, n_in)
+    cols = [list(ss.input_labels).index(n) for n in ("exc_DE_x", "exc_NDE_x")]  # the V/V channels
+    Hm = frequency_response(ss, FREQ)[:, :, cols]  # (n_f, n_out, n_in)
     rng = np.random.default_rng(seed)
     coh = np.full(Hm.shape, 0.98)
     band = (FREQ > 55) & (FREQ < 70)          # a band of lost coherence (e.g. a mains harmonic)
     coh[band] = 0.6
     sigma = noise * np.where(band, 5.0, 1.0)[:, None, None]
     Hm = Hm * (1 + sigma * (rng.normal(size=Hm.shape) + 1j * rng.normal(size=Hm.shape)) / np.sqrt(2))
-    est = FrfEstimate(FREQ, Hm, coh, tuple(ss.input_labels), tuple(ss.output_labels), units="V/V",
+    est = FrfEstimate(FREQ, Hm, coh, ("exc_DE_x", "exc_NDE_x"), tuple(ss.output_labels), units="V/V",
                       kind="multisine")
     write_dataset(out, est, system="hmbtr", description="synthetic truth configuration")
     return out
@@ -169,11 +170,13 @@ def test_timeseries_dataset_with_a_housing_mode_is_calibrated(hmbtr, tmp_path, c
     data.mkdir()
     channels = []
     for k, name in enumerate(ss.input_labels):
+        if not name.startswith("exc_"):
+            continue
         U = np.zeros((len(ss.input_labels), n))
         U[k] = 0.05 * rng.normal(size=n)
         _, Y = control.forced_response(ss, T=t, U=U)
         Y = Y + 1e-5 * rng.normal(size=Y.shape)  # about 1 % of the response
-        cols = {"time_s": t, **{i: U[j] for j, i in enumerate(ss.input_labels)},
+        cols = {"time_s": t, **{i: U[j] for j, i in enumerate(ss.input_labels) if i.startswith("exc_")},
                 **{o: Y[j] for j, o in enumerate(ss.output_labels)}}
         file = f"run_{name}.csv"
         header = ",".join(cols)
