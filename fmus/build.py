@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import importlib
 import inspect
+import json
 import keyword
 import re
 import shutil
@@ -30,6 +31,7 @@ from pathlib import Path
 from xml.etree import ElementTree as ET
 
 from fmus.errors import DefinitionError
+from fmus.fmi_variables import INTERFACE_FILE
 
 PACKAGE_DIR = Path(__file__).resolve().parent
 REPO_ROOT = PACKAGE_DIR.parent
@@ -276,6 +278,10 @@ def _postprocess(fmu: Path, instance) -> None:
             ET.SubElement(init_node, "Unknown", index=str(index[name]), dependencies=idx)
     ET.indent(root)
     entries["modelDescription.xml"] = ET.tostring(root, encoding="UTF-8", xml_declaration=True)
+    # The variable list the value references were assigned from: the slave checks it when instantiated, so an
+    # FMU built by an older rotorcosim fails loudly instead of mixing up its variables (fmus/fmi_variables.py).
+    names = [sv.get("name") for sv in root.find("ModelVariables")]
+    entries[f"resources/{INTERFACE_FILE}"] = json.dumps(names).encode()
     tmp = fmu.with_suffix(".fmu.tmp")
     with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as z:
         for name, data in entries.items():

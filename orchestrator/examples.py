@@ -2,8 +2,8 @@
 
 An example's ``SystemStructure.ssd`` names its FMUs as ``resources/<name>.fmu`` (the SSP directory layout).
 :func:`install_fmus` copies every such FMU from the build folder into the example's ``resources/``;
-a rotor FMU ``<name>_rotor.fmu`` that the build folder lacks is built first from
-``examples/<name>/rotor.toml``. Both the copies and the build folder are build outputs, never committed.
+a rotor FMU ``<name>_rotor.fmu`` is (re)built first from ``examples/<name>/rotor.toml`` when that
+file exists. Both the copies and the build folder are build outputs, never committed.
 """
 
 from __future__ import annotations
@@ -26,14 +26,16 @@ def referenced_fmus(example_dir: Path) -> list[str]:
 def install_fmus(build_dir: Path, examples_root: Path) -> list[Path]:
     """Copy the FMUs every example references from ``build_dir`` (building missing rotors). Returns copies."""
     build_dir, examples_root = Path(build_dir), Path(examples_root)
-    installed = []
+    installed, rebuilt = [], set()
     for example in sorted(p for p in examples_root.iterdir() if p.is_dir()):
         for name in referenced_fmus(example):
             built = build_dir / f"{name}.fmu"
-            if not built.exists() and name.endswith("_rotor"):
-                rotor = examples_root / name[: -len("_rotor")] / "rotor.toml"
-                if rotor.exists():
-                    built = build_fmu("rotor", build_dir, rotor_definition=rotor, name=name)
+            rotor = examples_root / name[: -len("_rotor")] / "rotor.toml" if name.endswith("_rotor") else None
+            if rotor is not None and rotor.exists() and name not in rebuilt:
+                # Always rebuilt: an FMU from an older slave would be run by today's code in-process (Python
+                # reuses the imported fmus package) with yesterday's value references.
+                built = build_fmu("rotor", build_dir, rotor_definition=rotor, name=name)
+                rebuilt.add(name)
             if built.exists():
                 (example / "resources").mkdir(exist_ok=True)
                 target = example / "resources" / built.name

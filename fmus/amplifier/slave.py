@@ -129,6 +129,7 @@ class AmplifierActuatorFmu(DeclaredVariables, Fmi2Slave):
                 Fmi2Causality.output,
                 getter=lambda k=k: float(self._ensure().i2[k]),
             )
+        self._check_interface()
 
     def _set_param(self, name, value):
         self._params[name] = value

@@ -106,6 +106,7 @@ class ControllerFmu(DeclaredVariables, Fmi2Slave):
                 getter=lambda k=k: float(self._params["sensor_gain"] * self._y[k]),
                 depends=[f"{c}.y"],
             )
+        self._check_interface()
 
     def _set_param(self, name, value):
         self._params[name] = value

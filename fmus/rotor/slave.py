@@ -189,6 +189,7 @@ class RotorFmu(DeclaredVariables, Fmi2Slave):
                 setter=lambda v, j=j: self._set_x0(j, v),
             )
         self._register_modifications()
+        self._check_interface()
 
     def _register_modifications(self):
         texts = {"mass": ("kg", "modal mass of the pedestal (housing) under this bearing; 0 = rigid"),

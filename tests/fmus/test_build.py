@@ -87,3 +87,27 @@ def test_every_fmu_parameter_and_variable_is_documented(built_fmus):
             generic = re.sub(r"^AMB_N?DE\.", "<station>.", generic)
             generic = re.sub(r"^(pedestal|added_mass)\.AMB_N?DE\b", r"\1.<station>", generic)
             assert f"`{generic}`" in doc, f"{kind}: {name} ({generic}) missing from docs/fmus.md"
+
+
+def test_fmu_built_for_other_variables_refuses_to_instantiate(built_fmus, tmp_path):
+    """An FMU whose recorded variable list differs from the running slave's fails with a rebuild hint."""
+    import json
+    import zipfile
+
+    from fmpy import extract, read_model_description
+    from fmpy.fmi2 import FMU2Slave
+
+    from fmus.fmi_variables import INTERFACE_FILE
+
+    stale = tmp_path / "stale.fmu"
+    with zipfile.ZipFile(built_fmus["amplifier"]) as src, zipfile.ZipFile(stale, "w") as dst:
+        for info in src.infolist():
+            data = src.read(info.filename)
+            if info.filename == f"resources/{INTERFACE_FILE}":
+                data = json.dumps(json.loads(data)[:-1]).encode()  # one variable fewer than today's slave
+            dst.writestr(info, data)
+    md = read_model_description(str(stale))
+    fmu = FMU2Slave(guid=md.guid, unzipDirectory=extract(str(stale)),
+                    modelIdentifier=md.coSimulation.modelIdentifier, instanceName="stale")
+    with pytest.raises(Exception):
+        fmu.instantiate()
