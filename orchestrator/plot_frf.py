@@ -86,9 +86,9 @@ def plot_frf(
 
 
 def plot_unbalance_response(
-    response, path=None, *, limit_m: float | None = None, title: str = "", dpi: int = 110
+    response, path=None, *, limit_m: float | None = None, title: str = "", dpi: int = 110, unit: str = "m"
 ) -> Figure:
-    """Amplitude [m] and phase [deg] of an :class:`UnbalanceResponse` vs speed [rpm], with a limit line."""
+    """Amplitude [``unit``] and phase [deg] of an :class:`UnbalanceResponse` vs speed [rpm], with a limit line."""
     fig = Figure(figsize=(6.5, 5), layout="constrained")
     ax_a, ax_p = fig.subplots(2, 1, sharex=True)
     rpm = 60.0 * np.asarray(response.speed_hz)
@@ -97,7 +97,7 @@ def plot_unbalance_response(
         ax_p.plot(rpm, response.phase_deg[:, i])
     if limit_m is not None:
         ax_a.axhline(limit_m, color="k", ls="--", lw=1, label="limit")
-    ax_a.set_ylabel("1X amplitude [m]")
+    ax_a.set_ylabel(f"1X amplitude [{unit}]")
     ax_p.set_ylabel("phase [deg]")
     ax_p.set_xlabel("speed [rpm]")
     ax_a.legend(fontsize=8)

@@ -43,7 +43,8 @@ def run(args) -> dict:
     if isinstance(result, FrfEstimate):
         plot_frf(result, plot, title=f"{exp.system or Path(args.system).name}: {exp.kind} ({algorithm})")
     else:
-        plot_unbalance_response(result, plot)
+        plot_unbalance_response(result, plot, unit=exp.units or "m",
+                                title=f"{exp.system or Path(args.system).name}: run-up ({algorithm})")
     n = len(getattr(result, "frequency_hz", getattr(result, "speed_hz", ())))
     return {"dataset": str(dataset), "plot": str(plot), "kind": exp.kind, "points": n,
             "inputs": list(getattr(result, "inputs", ())), "outputs": list(result.outputs),

@@ -77,3 +77,25 @@ def test_impact_hammer_compliance_matches_analytic_closed_loop(built_examples):
     band = (est.frequency_hz >= 5.0) & (est.frequency_hz <= 1000.0)
     assert cmp.mask[band].mean() > 0.9
     assert cmp.within(db=0.5, deg=3.0), (cmp.max_error_db, cmp.max_error_deg)
+
+
+def test_runup_with_standard_unbalance_follows_the_analytic_unbalance_response(built_examples):
+    """0.03 oz in at the NDE bearing station, 10 -> 200 Hz in 20 s: the tracked 1X response equals
+    m e Omega^2 times the analytic loop's compliance (F_NDE_x -> y) away from the first bending mode, where a
+    run-up (not a steady state) lags."""
+    from orchestrator.linear_system import frequency_response
+
+    exp = load_experiment(built_examples / "hmbtr" / "experiments" / "runup.toml")
+    sim = SystemSimulator(str(built_examples / "hmbtr"), overrides=LINEAR, algorithm="gauss_seidel")
+    resp = run_experiment(exp, sim, scheduler="serial", progress=False)
+    system = load_system(built_examples / "hmbtr", overrides=dict(LINEAR))
+    ss = loop_from_system(system, step_size=2e-4, algorithm="gauss_seidel").state_space()
+    system.close()
+    f = resp.speed_hz
+    H = frequency_response(ss, f)[:, :, list(ss.input_labels).index("F_NDE_x")]
+    me = 0.03 * 0.0283495 * 0.0254  # oz in -> kg m
+    model = np.abs(H) * me * (2 * np.pi * f)[:, None] ** 2
+    away = (np.abs(f - 111.4) > 20.0) & (f > 20.0)
+    for i, out in enumerate(resp.outputs):
+        k = list(ss.output_labels).index(out)
+        np.testing.assert_allclose(resp.amplitude_m[away, i], model[away, k], rtol=0.05)
