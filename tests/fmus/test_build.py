@@ -109,5 +109,5 @@ def test_fmu_built_for_other_variables_refuses_to_instantiate(built_fmus, tmp_pa
     md = read_model_description(str(stale))
     fmu = FMU2Slave(guid=md.guid, unzipDirectory=extract(str(stale)),
                     modelIdentifier=md.coSimulation.modelIdentifier, instanceName="stale")
-    with pytest.raises(Exception):
+    with pytest.raises(Exception, match="(?i)instantiate"):  # FMPy raises a plain Exception here
         fmu.instantiate()

@@ -15,7 +15,8 @@ EX = Path(__file__).resolve().parents[2] / "examples"
 def test_onboard_rotor_reproduce_runs_and_reports_every_row(capsys):
     # The rotor-model runs only (the base-translation run co-simulates and needs built FMUs:
     # tests/orchestrator/test_onboard_base_translation.py covers it).
-    assert main(["reproduce", str(EX / "onboard_rotor"), "--only", "modes_1700", "--only", "critical_speeds", "--json"]) == 0
+    runs = ["--only", "modes_1700", "--only", "critical_speeds"]
+    assert main(["reproduce", str(EX / "onboard_rotor"), *runs, "--json"]) == 0
     table = json.loads(capsys.readouterr().out)
     assert len(table["rows"]) == 12
     assert all(isinstance(r["model"], float) for r in table["rows"])
