@@ -59,17 +59,18 @@ def _resolved(system, comp):
 
 def test_export_writes_the_parameter_set_and_zero_inputs_libcosim_applies(hmbtr, tmp_path):
     system = load_system(hmbtr, parameter_set="levitation")
-    assert set(system.inputs) == {"F_DE_x", "F_NDE_x", "exc_DE_x", "exc_NDE_x"}
+    assert set(system.inputs) == {"F_DE_x", "F_NDE_x", "exc_DE_x", "exc_NDE_x", "speed"}
     out = export_flat(system, tmp_path / "flat", system_inputs=dict.fromkeys(system.inputs, 0.0))
     flat = load_system(out)
     assert flat.inputs == () and flat.outputs == ()
-    # 8 component-to-component connections kept; 4 from system inputs and 2 to system outputs dropped.
+    # 8 component-to-component connections kept; 5 from system inputs and 2 to system outputs dropped.
     assert len(flat.links) == 8
     for name in ("AMB_DE.x", "AMB_NDE.x", "sensor_DE.x", "sensor_NDE.x"):
         assert _resolved(flat, "rotor")[f"initial.{name}"] == OFFSET
     assert _resolved(flat, "controller")["sensor_gain"] == 8000.0  # parameters.ssv, under the set
     assert _resolved(flat, "amplifier") == _resolved(system, "amplifier")
-    assert _resolved(flat, "rotor") == {**_resolved(system, "rotor"), "AMB_DE.Fx_ext": 0.0, "AMB_NDE.Fx_ext": 0.0}
+    assert _resolved(flat, "rotor") == {**_resolved(system, "rotor"), "AMB_DE.Fx_ext": 0.0, "AMB_NDE.Fx_ext": 0.0,
+                                        "speed": 0.0}
     # the controller inputs the system inputs drove: left unconnected, start value 0
     assert _resolved(flat, "controller") == {**_resolved(system, "controller"), "ch_1.exc": 0.0, "ch_2.exc": 0.0}
     # the flat system is the same system for our master, bit for bit
@@ -86,7 +87,7 @@ def test_libcosim_and_jacobi_master_agree_on_hmbtr_levitation_to_1e9(hmbtr):
         step_size=STEP,
         record=RECORD,
         parameter_set="levitation",
-        system_inputs={"exc_DE_x": 0.0, "exc_NDE_x": 0.0, "F_DE_x": 0.0, "F_NDE_x": 0.0},
+        system_inputs={"exc_DE_x": 0.0, "exc_NDE_x": 0.0, "F_DE_x": 0.0, "F_NDE_x": 0.0, "speed": 0.0},
     )
     ours = simulate(
         load_system(hmbtr, parameter_set="levitation"),
