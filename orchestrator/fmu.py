@@ -118,7 +118,10 @@ def read_description(path: str | Path, *, component: str) -> FmuDescription:
     """
     path = Path(path).resolve()
     if not path.is_file():
-        raise FmuError(f"component {component!r}: FMU file not found: {path}")
+        hint = ""
+        if "resources" in str(path):
+            hint = " (the project's FMUs are build outputs: run 'rotorcosim build-fmus')"
+        raise FmuError(f"component {component!r}: FMU file not found: {path}{hint}")
     try:
         unzip = _extract(path, path.stat().st_mtime_ns)
     except zipfile.BadZipFile as exc:
