@@ -51,7 +51,7 @@ def run(args) -> dict:
     if str(args.system).endswith(".toml"):
         return _run_pmb(args)
     from orchestrator.calibration.calibrate import calibrate
-    from orchestrator.calibration.report import result_json, write_report
+    from orchestrator.calibration.report import write_report
     from orchestrator.calibration.system_io import (
         frf_data_from_dataset,
         frf_data_from_timeseries,
@@ -87,9 +87,7 @@ def run(args) -> dict:
     out.mkdir(parents=True, exist_ok=True)
     augmented = None
     if result.effects:
-        names = ", ".join(f"{e.fit.candidate} at {e.fit.target}" for e in result.effects)
-        augmented = write_augmented_system(ssd, out / "augmented", result.spec,
-                                           note=f"rotorcosim calibrate against {args.data}: {names}")
+        augmented = write_augmented_system(ssd, out / "augmented", result.spec, note=_note(result, args.data))
     # Error after, from the written system itself: what a user reloads is what was fitted.
     after_spec = result.spec
     if augmented:
@@ -117,12 +115,23 @@ def run(args) -> dict:
                      f"{error_reloaded:.4g}). Its dataset: `{out / 'verification_dataset'}`.\n")
     if dataset.kind == "timeseries":
         _timeseries_section(out, spec, after_spec, dataset, step, system_io_inputs, system_io_outputs)
-    payload = result_json(result, augmented_system=None if augmented is None else str(augmented))
-    payload["error_after_reloaded"] = error_reloaded
+    extra = {"algorithm": algorithm}
     if verified is not None:
-        payload["error_after_cosimulated"] = verified
-    payload["report"] = str(out / "report.md")
-    payload["algorithm"] = algorithm
+        extra["error_after_cosimulated"] = verified
+    return _payload(result, out, augmented, error_reloaded, extra)
+
+
+def _note(result, data_path) -> str:
+    names = ", ".join(f"{e.fit.candidate} at {e.fit.target}" for e in result.effects)
+    return f"rotorcosim calibrate against {data_path}: {names}"
+
+
+def _payload(result, out: Path, augmented, error_reloaded: float, extra: dict) -> dict:
+    """The JSON of DATA_FORMATS.md (+ extras), written to ``out/calibration.json``, with a human summary."""
+    from orchestrator.calibration.report import result_json
+
+    payload = result_json(result, augmented_system=None if augmented is None else str(augmented))
+    payload.update(error_after_reloaded=error_reloaded, report=str(out / "report.md"), **extra)
     (out / "calibration.json").write_text(json.dumps(payload, indent=2, default=float))
     found = ", ".join(f"{e['type']} ({e['target']})" for e in payload["effects"]) or "no effect found"
     payload["summary"] = (f"error {result.error_before:.4g} -> {result.error_after:.4g}: {found}\n"
@@ -192,7 +201,7 @@ def _run_pmb(args) -> dict:
         frf_data_from_unbalance,
         write_calibrated_parameter_set,
     )
-    from orchestrator.calibration.report import result_json, write_report
+    from orchestrator.calibration.report import write_report
     from orchestrator.calibration.residual import residual
     from orchestrator.dataset import read_dataset
 
@@ -206,19 +215,11 @@ def _run_pmb(args) -> dict:
     out.mkdir(parents=True, exist_ok=True)
     augmented, after = None, result.spec
     if result.effects:
-        names = ", ".join(f"{e.fit.candidate} at {e.fit.target}" for e in result.effects)
-        augmented = write_calibrated_parameter_set(result.spec, out / "augmented",
-                                                   note=f"rotorcosim calibrate against {args.data}: {names}")
+        augmented = write_calibrated_parameter_set(result.spec, out / "augmented", note=_note(result, args.data))
         after = PmbCalibrationModel.load(augmented, parameter_set="calibrated")
     channels = list(data.channels)
     after_H = after.frf(data.frequency_hz, channels)
     write_report(result, data, out, model_before=model.frf(data.frequency_hz, channels), model_after=after_H,
                  system=str(args.system), dataset=str(args.data),
                  augmented_system=None if augmented is None else f"{augmented} (parameter set 'calibrated')")
-    payload = result_json(result, augmented_system=None if augmented is None else str(augmented))
-    payload["error_after_reloaded"] = residual(data, after_H).error
-    payload["report"] = str(out / "report.md")
-    (out / "calibration.json").write_text(json.dumps(payload, indent=2, default=float))
-    found = ", ".join(f"{e['type']} ({e['target']})" for e in payload["effects"]) or "no effect found"
-    payload["summary"] = f"error {result.error_before:.4g} -> {result.error_after:.4g}: {found}"
-    return payload
+    return _payload(result, out, augmented, residual(data, after_H).error, {"parameter_set": pset})
