@@ -32,3 +32,19 @@ def hmbtr(tmp_path_factory) -> Path:
     )
     install_fmus(build, examples)  # builds hmbtr_rotor.fmu from rotor.toml
     return examples / "hmbtr"
+
+
+@pytest.fixture(scope="session")
+def ship_rotor(tmp_path_factory) -> Path:
+    """A copy of ``examples/ship_rotor`` with its rotor, amplifier and controller FMUs built and installed."""
+    from fmus.build import build_fmu
+    from orchestrator.examples import install_fmus
+
+    build = tmp_path_factory.mktemp("fmus_ship")
+    for kind in ("amplifier", "controller", "ship"):
+        build_fmu(kind, build)
+    examples = tmp_path_factory.mktemp("examples_ship")
+    shutil.copytree(ROOT / "examples" / "ship_rotor", examples / "ship_rotor",
+                    ignore=shutil.ignore_patterns("resources", "*.fmu"))
+    install_fmus(build, examples)
+    return examples / "ship_rotor"

@@ -36,6 +36,12 @@ from fmus.fmi_variables import INTERFACE_FILE
 PACKAGE_DIR = Path(__file__).resolve().parent
 REPO_ROOT = PACKAGE_DIR.parent
 DEFAULT_ROTORS = (REPO_ROOT / "examples" / "hmbtr" / "rotor.toml",)
+# The PMB rotor-stator structure of examples/pmb_viscoelastic (fmus.support.pmb_structure), one rotor FMU per
+# parameter set: (system.toml, parameter set, FMU name).
+PMB_STRUCTURES = tuple(
+    (REPO_ROOT / "examples" / "pmb_viscoelastic" / "system.toml", ps, name)
+    for ps, name in (("design", "pmb_structure"), ("verification", "pmb_structure_verification"))
+)
 
 # SI base-unit exponents (kg, m, s, A, rad) of the units our slaves declare.
 _BASE_UNITS: dict[str, dict[str, int]] = {
@@ -195,8 +201,9 @@ def build_fmu(kind: str, out_dir, *, rotor_definition=None, name: str | None = N
 def build_all(out_dir, *, rotors=()) -> list[Path]:
     """Build every discoverable subsystem FMU, plus one rotor FMU per definition in ``rotors``.
 
-    ``examples/hmbtr/rotor.toml`` (as ``hmbtr_rotor``) is built too when it exists. A slave whose
-    import or build fails is skipped with a warning.
+    ``examples/hmbtr/rotor.toml`` (as ``hmbtr_rotor``) is built too when it exists, and the PMB structure FMUs
+    of :data:`PMB_STRUCTURES` (``pmb_structure``, ``pmb_structure_verification``). A slave whose import or
+    build fails is skipped with a warning.
     """
     for r in rotors:  # fail before building anything
         r = r[0] if isinstance(r, tuple) else r
@@ -224,6 +231,16 @@ def build_all(out_dir, *, rotors=()) -> list[Path]:
             paths.append(build_fmu("rotor", out_dir, rotor_definition=rotor, name=name))
         except Exception as exc:  # noqa: BLE001 - the default example rotor is optional
             warnings.warn(f"skipping rotor FMU for {rotor}: {type(exc).__name__}: {exc}", stacklevel=2)
+    for system, parameter_set, name in PMB_STRUCTURES:
+        if not system.exists():
+            continue
+        try:
+            from fmus.support.pmb_structure import load_structure_model
+
+            model = load_structure_model(system, parameter_set=parameter_set)
+            paths.append(build_fmu("rotor", out_dir, rotor_definition=model, name=name))
+        except Exception as exc:  # noqa: BLE001 - like the default example rotor, optional
+            warnings.warn(f"skipping PMB structure FMU {name!r}: {type(exc).__name__}: {exc}", stacklevel=2)
     return paths
 
 

@@ -18,9 +18,9 @@ _SOURCE = re.compile(r'source="resources/([^"/]+)\.fmu"')
 
 
 def referenced_fmus(example_dir: Path) -> list[str]:
-    """FMU names an example's SSD references under ``resources/``."""
-    ssd = Path(example_dir) / "SystemStructure.ssd"
-    return sorted(set(_SOURCE.findall(ssd.read_text()))) if ssd.is_file() else []
+    """FMU names an example's SSDs (``SystemStructure.ssd`` and any other ``*.ssd`` beside it) reference under
+    ``resources/``."""
+    return sorted({name for ssd in Path(example_dir).glob("*.ssd") for name in _SOURCE.findall(ssd.read_text())})
 
 
 def install_fmus(build_dir: Path, examples_root: Path) -> list[Path]:

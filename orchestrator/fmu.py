@@ -320,7 +320,8 @@ class FmuInstance:
         self._callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
         self._callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
         try:
-            self._slave.instantiate(callbacks=self._callbacks, loggingOn=False)
+            # loggingOn: pythonfmu forwards a slave's log messages (its error texts) only with logging on.
+            self._slave.instantiate(callbacks=self._callbacks, loggingOn=True)
         except Exception as exc:  # noqa: BLE001 - FMPy raises a bare Exception when instantiation fails
             self._slave = None
             raise FmuError(

@@ -4,8 +4,9 @@ A *provider* turns an FMU's parameter values (as the SSP system resolves them, d
 modelDescription otherwise) into a :class:`~orchestrator.linear_system.DiscreteComponent` in the
 read-after-step form the Jacobi master sees, using the same physics objects the FMU steps
 (``fmus.amplifier``, ``fmus.controller``, ``fmus.rotor``): the analytic model and the co-simulation
-differ only in numerics. Providers are keyed by the FMU's ``modelName``; an FMU without a provider has no
-analytic model (:func:`loop_from_system` says which).
+differ only in numerics. Providers are keyed by the FMU's ``modelName``; an FMU without a provider (a
+third-party FMU) gets a model identified by co-simulating it alone (:mod:`orchestrator.identified_provider`),
+or a one-line error naming it when it cannot be identified.
 
 Each provider also declares *tags* (what its parameters mean physically, for calibration candidates) and
 *metadata* (sizes that give candidates sensible bounds).
@@ -15,6 +16,7 @@ from __future__ import annotations
 
 import functools
 import io
+import warnings
 import zipfile
 from collections.abc import Mapping
 from dataclasses import dataclass, fields
@@ -257,10 +259,17 @@ def loop_from_system(system, *, step_size: float, algorithm: str = "jacobi") -> 
     ``system`` is a :class:`orchestrator.master.System` (from ``load_system``); its Gauss-Seidel execution
     order is the master's own.
 
+    A component whose FMU has no provider (a third-party FMU) is identified by co-simulating it alone
+    (:func:`orchestrator.identified_provider.identify_fmu`, about its initial operating point, on the inputs and
+    outputs the SSP connects); it gets no tags, so no candidate changes its parameters, and its metadata
+    carry ``identified`` (order, fit error, nonlinearity), and an :class:`IdentifiedModelWarning` says so.
+
     Raises
     ------
     WiringError
-        A component's FMU has no linear provider, or a connection has no linear meaning.
+        A connection has no linear meaning, or a component has no provider and cannot be identified
+        (:class:`~orchestrator.identified_provider.IdentificationError`: nonlinear at the test amplitude,
+        unstable, poor fit).
     """
     from orchestrator.master import execution_order
 
@@ -275,8 +284,8 @@ def loop_from_system(system, *, step_size: float, algorithm: str = "jacobi") -> 
         kind = fmu_kind(c.source)
         prov = PROVIDERS.get(kind)
         if prov is None:
-            raise WiringError(f"component {c.name!r}: FMU model {kind!r} has no linear model "
-                              f"(providers: {', '.join(sorted(PROVIDERS))})")
+            comps.append(_identified_component(c, kind, structure, step_size))
+            continue
         _, _, starts = _fmu_inputs_outputs(c.source)
         params = {k: v for k, v in starts.items() if v is not None}
         params.update({k: _value(v) for k, v in structure.parameters.get(c.name, {}).items()})
@@ -296,6 +305,28 @@ def loop_from_system(system, *, step_size: float, algorithm: str = "jacobi") -> 
             sys_out[k.end_connector] = ((k.start_element, k.start_connector), k.factor)
     return LoopSpec(tuple(comps), tuple(conns), {k: tuple(v) for k, v in sys_in.items()}, sys_out, step_size,
                     algorithm=algorithm, order=tuple(order))
+
+
+def _identified_component(c, kind: str, structure, step_size: float) -> ComponentModel:
+    """The loop component of an FMU without a provider: its model identified by co-simulation."""
+    from orchestrator.identified_provider import IdentifiedBuilder, IdentifiedModelWarning, identify_fmu
+
+    # The variables the SSP connects, in the FMU's declaration order: unconnected inputs keep their start
+    # values in the co-simulation, so they are the operating point, not inputs of the linear model.
+    ins_used = {k.end_connector for k in structure.connections if k.end_element == c.name}
+    outs_used = {k.start_connector for k in structure.connections if k.start_element == c.name}
+    md = read_model_description(str(c.source), validate=False)
+    order = [v.name for v in md.modelVariables]
+    ins = tuple(n for n in order if n in ins_used)
+    outs = tuple(n for n in order if n in outs_used)
+    pvs = dict(structure.parameters.get(c.name, {}))
+    ident = identify_fmu(c.source, pvs, step_size, inputs=ins, outputs=outs, name=c.name)
+    warnings.warn(f"component {c.name!r}: FMU model {kind!r} has no linear provider; {ident.describe()}",
+                  IdentifiedModelWarning, stacklevel=3)
+    values = tuple(sorted((k, _value(v)) for k, v in pvs.items()))
+    build = IdentifiedBuilder(Path(c.source), c.name, values, ins, outs, float(step_size), ident)
+    return ComponentModel(c.name, kind, MappingProxyType(dict(values)), build=build, tags={},
+                          metadata=MappingProxyType({"identified": ident.summary()}))
 
 
 class _bind:

@@ -40,6 +40,7 @@ from types import MappingProxyType
 import numpy as np
 
 from fmus.errors import DefinitionError, RotorcosimError
+from fmus.rotor._threads import single_thread_blas
 from orchestrator.errors import FmuDiscard, FmuStepError, SspError, WiringError
 from orchestrator.fmu import FmuDescription, FmuInstance, Port, read_description, start_values
 from orchestrator.results import CoSimResult, CsvWriter
@@ -892,6 +893,10 @@ def simulate(
             bar = tqdm(total=n_steps, unit="step", mininterval=0.5)
         flushed = 0
         wall0 = _time.perf_counter()
+        # The FMUs' small dense mat-vecs run in this process: BLAS threads only synchronize (the environment
+        # limit of orchestrator/__init__.py is too late when numpy was imported first; 17x slower on 2 cores).
+        blas = single_thread_blas()
+        blas.__enter__()
         try:
             master.set_system_inputs(u[0])
             master.initialize(start_time, stop_time=stop_time)
@@ -917,6 +922,7 @@ def simulate(
                 raise type(exc)(f"{exc}; {where}") from exc
             raise
         finally:
+            blas.__exit__(None, None, None)
             if bar is not None:
                 bar.close()
         wall = _time.perf_counter() - wall0

@@ -46,6 +46,9 @@ class RotorModel:
         Speed-dependent connections, added in :meth:`matrices` (constant ones are already in K0, C0).
     stations : dict
         Station name -> node index.
+    M_rot : (n, n) ndarray or None
+        The diametral (rotary) share of ``M`` [kg m^2 on tilts]: what the moving-base terms need to tell
+        rotary from translational inertia (:mod:`fmus.rotor.moving_base`).
     """
 
     node_z: np.ndarray
@@ -57,6 +60,7 @@ class RotorModel:
     connections: tuple[Connection, ...] = ()
     stations: dict = field(default_factory=dict)
     name: str = ""
+    M_rot: np.ndarray | None = None
 
     @property
     def n_nodes(self) -> int:
@@ -165,6 +169,11 @@ def assemble(
     np.add.at(K, (rows, cols), Ke)
     node_z = np.concatenate([[0.0], np.cumsum(shaft.length)])
     model = RotorModel(node_z, names, M, G, K, C, (), dict(stations or {}), name)
+    # The shaft's gyroscopic matrix is twice its rotary inertia turned by 90 degrees (timoshenko.py), so
+    # J G / 2 is that rotary inertia; disks add Id below.
+    from fmus.rotor.moving_base import rotation_operator  # noqa: PLC0415 - moving_base imports this module
+
+    M_rot = 0.5 * rotation_operator(model) @ G if rotary_inertia else np.zeros_like(M)
     for d in disks:
         _check_node(d.node, n_nodes, "disk")
         b = d.node * nd
@@ -172,6 +181,8 @@ def assemble(
         M[b + 1, b + 1] += d.mass
         M[b + 2, b + 2] += d.Id
         M[b + 3, b + 3] += d.Id
+        M_rot[b + 2, b + 2] += d.Id
+        M_rot[b + 3, b + 3] += d.Id
         # Disk gyroscopics, see the sign derivation in fmus.rotor.timoshenko.
         G[b + 2, b + 3] += d.Ip
         G[b + 3, b + 2] -= d.Ip
@@ -195,7 +206,7 @@ def assemble(
             varying.append(con)
         else:
             _add_connection(K, C, model, con, con.stiffness[0], con.damping[0])
-    return RotorModel(node_z, names, M, G, K, C, tuple(varying), dict(stations or {}), name)
+    return RotorModel(node_z, names, M, G, K, C, tuple(varying), dict(stations or {}), name, M_rot)
 
 
 def _check_node(node, n_nodes, what):

@@ -24,6 +24,8 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.linalg import expm
 
+from fmus.rotor.moving_base import MovingBaseTerms
+
 
 @dataclass(frozen=True)
 class LinearRotorModel:
@@ -45,6 +47,11 @@ class LinearRotorModel:
         Names following the module's convention.
     description : str
         Where the model came from (file, reduction used).
+    metadata : dict
+        Station positions and the like, carried with the model.
+    base : MovingBaseTerms or None
+        The terms of a rotating frame (Coriolis, parametric stiffness, gyroscopic moment of the frame's
+        rate; :mod:`fmus.rotor.moving_base`); None for models without them (imported modal models).
     """
 
     A0: np.ndarray
@@ -56,6 +63,7 @@ class LinearRotorModel:
     outputs: tuple[str, ...]
     description: str = ""
     metadata: dict = field(default_factory=dict)
+    base: MovingBaseTerms | None = None
 
     def __post_init__(self):
         n = self.A0.shape[0]
@@ -100,3 +108,36 @@ def zoh_discretize(A: np.ndarray, B: np.ndarray, h: float) -> tuple[np.ndarray, 
     aug[:n, n:] = B * h
     e = expm(aug)
     return e[:n, :n], e[:n, n:]
+
+
+def phi_matrices(A: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray]:
+    """``h phi_1(A h)`` and ``h phi_2(A h)`` [s] (each (n, n)) of the exponential integrators.
+
+    ``phi_1(z) = (e^z - 1)/z``, ``phi_2(z) = (e^z - 1 - z)/z^2``, from the exponential of the block matrix
+    ``[[A, I, 0], [0, 0, I], [0, 0, 0]] h`` (Van Loan), whose first block row is
+    ``[e^{Ah}, h phi_1, h^2 phi_2]``; exact for singular ``A`` (rigid-body modes).
+    """
+    n = A.shape[0]
+    aug = np.zeros((3 * n, 3 * n))
+    aug[:n, :n] = A * h
+    aug[:n, n:2 * n] = np.eye(n) * h
+    aug[n:2 * n, 2 * n:] = np.eye(n) * h
+    e = expm(aug)
+    return e[:n, n:2 * n], e[:n, 2 * n:] / h
+
+
+def etdrk2_correction(x_next, x, P1, P2, dA, b) -> np.ndarray:
+    """Turn the ZOH step ``x_next = e^{Ah} x + Bd u`` into the ETDRK2 step of ``x' = A x + B u + dA x + b``.
+
+    Second-order exponential Runge-Kutta (Cox and Matthews 2002, "ETD2RK"), with ``N(x) = dA x + b``
+    constant over the step: ``a = e^{Ah} x + Bd u + h phi_1 N(x)``, ``x+ = a + h phi_2 (N(a) - N(x))``.
+    Exact when ``dA = 0``. ``x_next`` (n,) is updated in place and returned; ``P1, P2`` from
+    :func:`phi_matrices`; ``dA`` (n, n) and ``b`` (n,) may be None (zero).
+    """
+    n0 = b.copy() if b is not None else np.zeros_like(x)
+    if dA is not None:
+        n0 += dA @ x
+    x_next += P1 @ n0
+    if dA is not None:
+        x_next += P2 @ (dA @ (x_next - x))
+    return x_next

@@ -107,7 +107,9 @@ def add_pedestal(model: LinearRotorModel, station: str, *, mass: float, frequenc
                 name = f"{st}.{leaf}"
                 if name in model.outputs:
                     C[model.outputs.index(name), col] -= 1.0
-    return replace(model, A0=A0, A1=A1, B=B, C=C, D=D,
+    # The pedestal's own states are not moved by the frame's rotation (its base loads are neglected).
+    base = model.base.padded(A0.shape[0]) if model.base is not None else None
+    return replace(model, A0=A0, A1=A1, B=B, C=C, D=D, base=base,
                    description=f"{model.description} + pedestal at {station}")
 
 
@@ -115,7 +117,7 @@ def add_point_mass(model: LinearRotorModel, station: str, mass: float) -> Linear
     """Model with a point mass ``mass`` [kg] at ``station`` (in every lateral direction it has)."""
     if mass == 0.0:
         return model
-    A0, A1, B = model.A0, model.A1, model.B
+    A0, A1, B, base = model.A0, model.A1, model.B, model.base
     for axis in ("x", "y"):
         fin, vout = f"{station}.F{axis}", f"{station}.v{axis}"
         if fin not in model.inputs or vout not in model.outputs:
@@ -127,7 +129,8 @@ def add_point_mass(model: LinearRotorModel, station: str, mass: float) -> Linear
             raise ValueError(f"added mass {mass} kg at {station} makes the mass matrix singular")
         Minv = np.eye(len(b)) - mass * np.outer(b, c) / denom
         A0, A1, B = Minv @ A0, Minv @ A1, Minv @ B
-    return replace(model, A0=A0, A1=A1, B=B, description=f"{model.description} + {mass:g} kg at {station}")
+        base = base.premultiplied(Minv) if base is not None else None
+    return replace(model, A0=A0, A1=A1, B=B, base=base, description=f"{model.description} + {mass:g} kg at {station}")
 
 
 def scale_modal_damping(model: LinearRotorModel, factor: float) -> LinearRotorModel:

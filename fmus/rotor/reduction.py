@@ -11,11 +11,13 @@ Guyan needs the slave DOFs restrained (``K_ss`` non-singular).
 Speed-dependent support coefficients are frozen at ``speed`` (the ``A0 + Omega A1`` contract only carries
 the gyroscopic speed dependence).
 
-Base translation: the FE coordinates are relative to a frame that may accelerate (a ship, a shaker). A frame
-acceleration ``a`` along x (y) loads every DOF with the inertial force ``-M r a``, ``r`` the rigid translation
-along x (y); the reduced models carry it as inputs ``base.ax`` (and ``base.ay``) [m/s^2], so displacement
-outputs are relative to the frame. (Base rotation terms - Coriolis, gyroscopic coupling with the frame's
-angular velocity, parametric stiffness - are not in the linear model.)
+Moving base: the FE coordinates are relative to a frame that may move (a ship, a shaker), see
+:mod:`fmus.rotor.moving_base`. The loads linear in the frame motion are model inputs: ``base.ax``, ``base.ay``
+[m/s^2] (frame-origin acceleration; ``-M r a`` with ``r`` the rigid translation) and ``base.alphax``,
+``base.alphay`` [rad/s^2] (angular acceleration), plus ``base.az`` and ``base.alphaz`` in 6-DOF models, so
+displacement outputs are relative to the frame. The terms that are products of the frame's angular velocity
+with the state or the spin (Coriolis, parametric stiffness, gyroscopic moment) are the model's
+:class:`~fmus.rotor.moving_base.MovingBaseTerms`, projected on the same basis; the rotor FMU integrates them.
 """
 
 from __future__ import annotations
@@ -23,6 +25,7 @@ from __future__ import annotations
 import numpy as np
 import scipy.linalg as sla
 
+from fmus.rotor import moving_base
 from fmus.rotor.assembly import RotorModel
 from fmus.rotor.linear import LinearRotorModel
 
@@ -34,31 +37,35 @@ def _io_rows(model: RotorModel, inputs, outputs, planar):
         for c in comps:
             in_names.append(f"{s}.F{c}")
             in_dofs.append(model.dof(model.station_node(s), c))
+    # 6-DOF models also give the axial displacement and the torsion angle (rad) of every output station.
+    out_comps = comps + (("z", "theta_z") if "theta_z" in model.dof_names and not planar else ())
     for s in outputs:
-        for c in comps:
+        for c in out_comps:
             out_names.append(f"{s}.{c}")
             out_dofs.append(model.dof(model.station_node(s), c))
     return in_names, np.array(in_dofs), out_names, np.array(out_dofs)
 
 
-def _base_loads(model: RotorModel, T: np.ndarray, planar: bool) -> tuple[list[str], np.ndarray]:
-    """Reduced inertial loads ``T^T (-M r)`` of a unit frame acceleration along x (and y); (r, 1 or 2)."""
-    names, cols = [], []
-    for c in ("x",) if planar else ("x", "y"):
-        rvec = np.zeros(model.n_dofs)
-        rvec[[model.dof(n, c) for n in range(model.n_nodes)]] = 1.0
-        names.append(f"base.a{c}")
-        cols.append(T.T @ (-model.M @ rvec))
-    return names, np.column_stack(cols)
+_LINEAR_BASE_INPUTS = ("ax", "ay", "az", "alphax", "alphay", "alphaz")
+
+
+def _base_terms(model: RotorModel, T: np.ndarray, planar: bool):
+    """Frame-motion inputs ``(names, (r, k) loads)`` and the moving-base terms on the basis ``T``."""
+    terms = moving_base.second_order_terms(model)
+    keys = [k for k in _LINEAR_BASE_INPUTS if k in terms.linear_loads and not (planar and k in ("ay", "alphax"))]
+    loads = np.column_stack([T.T @ terms.linear_loads[k] for k in keys])
+    return [f"base.{k}" for k in keys], loads, terms
 
 
 def _state_space(Mr, Cr, Gr, Kr, Tin, Tout, in_names, out_names, description, metadata, base=None):
-    if base is not None:
-        base_names, base_loads = base
-        Tin = np.hstack([Tin, base_loads])
-        in_names = list(in_names) + base_names
     r = Mr.shape[0]
     cho = sla.cho_factor(Mr)
+    terms = None
+    if base is not None:
+        base_names, base_loads, full_terms, T = base
+        Tin = np.hstack([Tin, base_loads])
+        in_names = list(in_names) + base_names
+        terms = moving_base.reduce_terms(full_terms, T, lambda X: sla.cho_solve(cho, X))
     A0 = np.zeros((2 * r, 2 * r))
     A0[:r, r:] = np.eye(r)
     A0[r:, :r] = -sla.cho_solve(cho, Kr)
@@ -81,6 +88,7 @@ def _state_space(Mr, Cr, Gr, Kr, Tin, Tout, in_names, out_names, description, me
         tuple(out_names) + tuple(vel),
         description=description,
         metadata=metadata,
+        base=terms,
     )
 
 
@@ -115,7 +123,7 @@ def modal_reduction(
         out_names,
         f"{model.name}: modal truncation to {n_modes} modes",
         {"method": "modal"},
-        base=_base_loads(model, phi, planar),
+        base=(*_base_terms(model, phi, planar), phi),
     )
 
 
@@ -147,5 +155,5 @@ def guyan_reduction(
         out_names,
         f"{model.name}: Guyan reduction to {master.size} DOFs",
         {"method": "guyan"},
-        base=_base_loads(model, T, planar),
+        base=(*_base_terms(model, T, planar), T),
     )

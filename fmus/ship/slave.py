@@ -3,7 +3,9 @@
 Parameters (fixed): ``sea_state`` ("regular" | "irregular"), ``wave_amplitude`` [m] and ``wave_frequency``
 [rad/s] (regular), ``hs`` [m], ``tp`` [s], ``gamma`` [1], ``seed``, ``n_components`` (irregular, JONSWAP),
 ``heading`` [rad] (direction the waves travel to; pi = head seas), ``roll_damping_ratio`` [1],
-``mount_point.x/y/z`` [m] (ship frame: x forward, y port, z up from midship on the waterline).
+``mount_point.x/y/z`` [m] (ship frame: x forward, y port, z up from midship on the waterline); ``max_angle``
+[rad] the declared small-angle validity (a step whose roll, pitch or yaw exceeds it is discarded with a logged
+error naming the angle).
 
 Outputs (no inputs): ``surge, sway, heave`` [m], ``roll, pitch, yaw`` [rad] at the centre of gravity, with
 ``_v`` (velocity) and ``_a`` (acceleration) suffixes; ``mount.ax/ay/az`` [m/s2] kinematic linear
@@ -23,8 +25,10 @@ from pathlib import Path
 
 import numpy as np
 from pythonfmu import Fmi2Causality, Fmi2Initial, Fmi2Slave, Fmi2Variability, Integer, Real, String
+from pythonfmu.enums import Fmi2Status
 
 from fmus.errors import DefinitionError
+from fmus.fmi_variables import DeclaredVariables
 from fmus.ship.hull import DOF_NAMES
 from fmus.ship.hydrodb import load_hydrodb
 from fmus.ship.kinematics import gravity_in_ship_axes, mount_point_motion
@@ -46,11 +50,13 @@ _REALS = {  # name: (start, unit, description)
     "mount_point.x": (-150.0, "m", "mount point, forward of midship (default: engine room aft)"),
     "mount_point.y": (0.0, "m", "mount point, to port of the centreline"),
     "mount_point.z": (-5.0, "m", "mount point, above the calm waterline"),
+    "max_angle": (0.35, "rad", "declared validity of the linear (small-angle) seakeeping: largest |roll|, |pitch|, "
+                               "|yaw|; beyond it the step is refused"),
 }
 _OUT_UNITS = {"surge": "m", "sway": "m", "heave": "m", "roll": "rad", "pitch": "rad", "yaw": "rad"}
 
 
-class ShipFmu(Fmi2Slave):
+class ShipFmu(DeclaredVariables, Fmi2Slave):
     """6-DOF seakeeping of a VLCC (Cummins' equation) driven by a regular or JONSWAP sea."""
 
     author = "rotorcosim"
@@ -59,8 +65,7 @@ class ShipFmu(Fmi2Slave):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
-        self.fmi_units: dict[str, str] = {}
-        self.fmi_dependencies: dict[str, list[str]] = {}
+        self._init_declarations()
         self._p = {k: v[0] for k, v in _REALS.items()}
         self._p.update(sea_state="regular", seed=0, n_components=200)
         self._out = np.zeros(6 * 3 + 15 + 1)
@@ -111,6 +116,7 @@ class ShipFmu(Fmi2Slave):
             self.fmi_units[name] = unit
             self.fmi_dependencies[name] = []
             self._names.append(name)
+        self._check_interface()
 
     def _set(self, name, value):
         self._p[name] = value
@@ -162,5 +168,14 @@ class ShipFmu(Fmi2Slave):
     def do_step(self, current_time: float, step_size: float) -> bool:
         if self._stepper is None:
             self._build()
-        self._update_outputs(self._stepper.step(current_time + step_size))
+        motion = self._stepper.step(current_time + step_size)
+        angles = np.abs(motion.position[3:])
+        if angles.max() > self._p["max_angle"]:
+            k = int(np.argmax(angles))
+            # pythonfmu drops an exception's text: log it and discard the step (the master quotes the log)
+            self.log(f"ship FMU: {DOF_NAMES[3 + k]} = {motion.position[3 + k]:.3g} rad at t = "
+                     f"{current_time + step_size:g} s is beyond the declared validity max_angle = "
+                     f"{self._p['max_angle']:g} rad of the linear seakeeping model", Fmi2Status.error)
+            return False
+        self._update_outputs(motion)
         return True

@@ -77,3 +77,67 @@ def line_amplitudes(t: np.ndarray, y: np.ndarray, frequencies_hz, *, settle_s: f
         cols += [np.cos(2 * np.pi * f * tt), np.sin(2 * np.pi * f * tt)]
     coef, *_ = np.linalg.lstsq(np.column_stack(cols), yy, rcond=None)
     return np.hypot(coef[1::2], coef[2::2])
+
+
+@dataclass(frozen=True)
+class ChirpRoll:
+    """Briend et al. Section 3.4: roll of the base about the shaft axis, an exponential chirp.
+
+    ``alpha3(t) = A(t) sin(2 pi phi(t))`` with the instantaneous frequency ``f(t) = f_i k^t``,
+    ``k = (f_f/f_i)^(1/T)``, ``phi = f_i (k^t - 1)/ln k`` and the amplitude ``A(t) = A0/(2 pi f(t))^2`` that keeps
+    the angular acceleration near ``A0`` [rad/s^2] (1200 deg/s^2). Rates are analytic.
+    """
+
+    speed: float
+    f_start_hz: float = 10.0
+    f_end_hz: float = 125.0
+    duration_s: float = 16.0
+    a0: float = float(np.radians(1200.0))
+
+    def frequency_hz(self, t):
+        """Instantaneous frequency f(t) [Hz]."""
+        return self.f_start_hz * (self.f_end_hz / self.f_start_hz) ** (np.asarray(t) / self.duration_s)
+
+    def motion(self, t) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Roll angle [rad], rate [rad/s], acceleration [rad/s^2] at times ``t`` (arrays like ``t``)."""
+        t = np.asarray(t, float)
+        lk = np.log(self.f_end_hz / self.f_start_hz) / self.duration_s
+        f = self.frequency_hz(t)
+        A = self.a0 / (2 * np.pi * f) ** 2
+        phase = 2 * np.pi * self.f_start_hz * np.expm1(lk * t) / lk
+        dA, ddA = -2 * lk * A, 4 * lk**2 * A
+        dP, ddP = 2 * np.pi * f, 2 * np.pi * f * lk
+        s, c = np.sin(phase), np.cos(phase)
+        return (A * s, dA * s + A * dP * c, ddA * s + 2 * dA * dP * c + A * ddP * c - A * dP**2 * s)
+
+    def inputs(self, t: np.ndarray) -> dict[str, np.ndarray]:
+        """System inputs for the co-simulation, sampled at the step midpoints (``t + h/2``: the held inputs are then
+        second-order accurate) under the names of examples/onboard_rotor."""
+        h = float(t[1] - t[0])
+        _, w, a = self.motion(t + 0.5 * h)
+        return {"base_wz": w, "base_alphaz": a, "speed": np.full_like(t, self.speed)}
+
+
+def chirp_roll_monolithic(model, chirp: ChirpRoll, t: np.ndarray, outputs: dict[str, str]) -> dict[str, np.ndarray]:
+    """The same linear model under the continuous roll, solved by scipy (Radau, rtol 1e-8), at times ``t``.
+
+    The state equation is the FMU's: ``x' = (A(speed) + dA(w_z, alpha_z)) x + B_alphaz alpha_z``, with the
+    time-varying roll terms of :mod:`fmus.rotor.moving_base` (independent of the FMU's ETDRK2 stepping).
+    """
+    from scipy.integrate import solve_ivp
+
+    from fmus.rotor.moving_base import coefficients
+
+    A = model.A(chirp.speed)
+    b_alpha = model.B[:, model.input_index("base.alphaz")]
+
+    def rhs(tt, x):
+        _, w, a = chirp.motion(tt)
+        c, _ = coefficients((0.0, 0.0, w), (0.0, 0.0, a), chirp.speed)
+        dA = model.base.state_matrix(c)
+        return (A + dA) @ x + b_alpha * a if dA is not None else A @ x + b_alpha * a
+
+    sol = solve_ivp(rhs, (t[0], t[-1]), np.zeros(model.n_states), method="Radau", t_eval=t, rtol=1e-8, atol=1e-14,
+                    jac=lambda tt, x: A)
+    Y = np.asarray(model.C) @ sol.y
+    return {name: Y[model.output_index(o)] for name, o in outputs.items()}

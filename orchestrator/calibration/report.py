@@ -36,7 +36,15 @@ def result_json(result: CalibrationResult, *, augmented_system: str | None) -> d
         "augmented_system": augmented_system,
         "ranking_first_round": [{"type": c, "target": t, "bic": b} for c, t, b in
                                 (result.rounds[0] if result.rounds else ())][:10],
+        "identified_components": _identified(result),
     }
+
+
+def _identified(result: CalibrationResult) -> dict:
+    """Components whose linear model was identified by co-simulation (no provider): order, fit error, ..."""
+    comps = getattr(result.spec, "components", ())
+    return {c.name: dict(c.metadata["identified"]) for c in comps
+            if "identified" in getattr(c, "metadata", {})}
 
 
 def write_report(result: CalibrationResult, data: FrfData, out_dir: str | Path, *,
@@ -65,6 +73,10 @@ def write_report(result: CalibrationResult, data: FrfData, out_dir: str | Path, 
         "search repeats. Candidates in the library:", "",
     ]
     lines += [f"- `{c.name}`: {c.changes}" for c in library()]
+    for name, info in _identified(result).items():
+        lines += ["", f"Component `{name}` (FMU model `{info['model_name']}`) has no linear provider: its model was "
+                  f"identified by co-simulating it alone (order {info['order']}, fit error {info['fit_error']:.2g}, "
+                  f"nonlinearity {info['linearity_error']:.2g}); no candidate changes its parameters."]
     lines += ["", "## Residual before", "", "![residual](residual.png)", ""]
     if result.effects:
         lines.append(result.effects[0].features_before.describe() + ".")

@@ -10,7 +10,7 @@ import numpy as np  # noqa: E402
 
 
 def plot_pareto(F, pareto, chosen, path, *, labels=("objective 1", "objective 2"), scale=1e6, unit="um",
-                reference=None, title=""):
+                reference=None, title="", reference_label="seed Table 3 design", chosen_label="chosen (minimax)"):
     """Scatter of all designs, the front, the chosen point and an optional reference point (x, y) [SI]."""
     F = np.asarray(F) * scale
     fig, ax = plt.subplots(figsize=(6.5, 5))
@@ -18,9 +18,9 @@ def plot_pareto(F, pareto, chosen, path, *, labels=("objective 1", "objective 2"
     front = F[pareto]
     order = np.argsort(front[:, 0])
     ax.plot(front[order, 0], front[order, 1], "C0o-", ms=4, label="Pareto front")
-    ax.plot(*F[chosen], "C3*", ms=14, label="chosen (minimax)")
+    ax.plot(*F[chosen], "C3*", ms=14, label=chosen_label)
     if reference is not None:
-        ax.plot(reference[0] * scale, reference[1] * scale, "ks", ms=8, mfc="none", label="seed Table 3 design")
+        ax.plot(reference[0] * scale, reference[1] * scale, "ks", ms=8, mfc="none", label=reference_label)
     ax.set_xlabel(f"{labels[0]} [{unit}]")
     ax.set_ylabel(f"{labels[1]} [{unit}]")
     ax.set_title(title, fontsize=10)

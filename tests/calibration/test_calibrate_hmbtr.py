@@ -13,39 +13,14 @@ import json
 
 import numpy as np
 import pytest
+from _truth import H, truth_dataset
 from numpy.testing import assert_allclose
 
 from orchestrator.cli import main
-from orchestrator.dataset import write_dataset
-from orchestrator.frf import FrfEstimate
 from orchestrator.linear_providers import loop_from_system
 from orchestrator.master import load_system
 
-H = 2e-4
-FREQ = np.geomspace(5.0, 1000.0, 90)
 LBF_IN = 4.4482216152605 / 0.0254  # N/m per lbf/in
-
-
-def _truth_dataset(system_dir, out, truth: dict, *, noise=0.01, seed=0):
-    system = load_system(system_dir, overrides=truth)
-    try:
-        ss = loop_from_system(system, step_size=H, algorithm="gauss_seidel").state_space()
-    finally:
-        system.close()
-    from orchestrator.linear_system import frequency_response
-
-    cols = [list(ss.input_labels).index(n) for n in ("exc_DE_x", "exc_NDE_x")]  # the V/V channels
-    Hm = frequency_response(ss, FREQ)[:, :, cols]  # (n_f, n_out, n_in)
-    rng = np.random.default_rng(seed)
-    coh = np.full(Hm.shape, 0.98)
-    band = (FREQ > 55) & (FREQ < 70)          # a band of lost coherence (e.g. a mains harmonic)
-    coh[band] = 0.6
-    sigma = noise * np.where(band, 5.0, 1.0)[:, None, None]
-    Hm = Hm * (1 + sigma * (rng.normal(size=Hm.shape) + 1j * rng.normal(size=Hm.shape)) / np.sqrt(2))
-    est = FrfEstimate(FREQ, Hm, coh, ("exc_DE_x", "exc_NDE_x"), tuple(ss.output_labels), units="V/V",
-                      kind="multisine")
-    write_dataset(out, est, system="hmbtr", description="synthetic truth configuration")
-    return out
 
 
 def _calibrate(system_dir, data, out, capsys):
@@ -64,7 +39,7 @@ def hmbtr(built_examples):
 def test_housing_mode_is_found_with_its_frequency(hmbtr, tmp_path, capsys):
     truth = {"rotor.pedestal.AMB_NDE.mass": 5.0, "rotor.pedestal.AMB_NDE.frequency_hz": 150.0,
              "rotor.pedestal.AMB_NDE.damping_ratio": 0.04}
-    data = _truth_dataset(hmbtr, tmp_path / "data", truth)
+    data = truth_dataset(hmbtr, tmp_path / "data", truth)
     r = _calibrate(hmbtr, data, tmp_path / "cal", capsys)
     first = r["effects"][0]
     assert first["type"] == "housing_mode" and "AMB_NDE" in first["target"]
@@ -79,7 +54,7 @@ def test_actuator_stiffness_change_is_found_within_10_percent(hmbtr, tmp_path, c
     # The controller's bearing stiffness (~6e4 N/m) dwarfs k_x (2.8e3 N/m nominal): the change moves the
     # closed-loop FRFs by only ~2 % RMS, so this dataset is quieter (0.2 %) for "after <= 20 % of before"
     # to be reachable at all.
-    data = _truth_dataset(hmbtr, tmp_path / "data", truth, noise=0.002)
+    data = truth_dataset(hmbtr, tmp_path / "data", truth, noise=0.002)
     r = _calibrate(hmbtr, data, tmp_path / "cal", capsys)
     first = r["effects"][0]
     assert first["type"] == "actuator_stiffness"
@@ -88,7 +63,7 @@ def test_actuator_stiffness_change_is_found_within_10_percent(hmbtr, tmp_path, c
 
 
 def test_extra_delay_is_found_within_20_us(hmbtr, tmp_path, capsys):
-    data = _truth_dataset(hmbtr, tmp_path / "data", {"controller.extra_delay": 120e-6})
+    data = truth_dataset(hmbtr, tmp_path / "data", {"controller.extra_delay": 120e-6})
     r = _calibrate(hmbtr, data, tmp_path / "cal", capsys)
     first = r["effects"][0]
     assert first["type"] == "time_delay"
@@ -97,7 +72,7 @@ def test_extra_delay_is_found_within_20_us(hmbtr, tmp_path, capsys):
 
 
 def test_added_mass_is_found_within_10_percent(hmbtr, tmp_path, capsys):
-    data = _truth_dataset(hmbtr, tmp_path / "data", {"rotor.added_mass.AMB_NDE": 0.4})
+    data = truth_dataset(hmbtr, tmp_path / "data", {"rotor.added_mass.AMB_NDE": 0.4})
     r = _calibrate(hmbtr, data, tmp_path / "cal", capsys)
     first = r["effects"][0]
     assert first["type"] == "added_mass" and "AMB_NDE" in first["target"]
@@ -108,7 +83,7 @@ def test_added_mass_is_found_within_10_percent(hmbtr, tmp_path, capsys):
 def test_two_effects_together_are_both_found(hmbtr, tmp_path, capsys):
     truth = {"rotor.pedestal.AMB_DE.mass": 8.0, "rotor.pedestal.AMB_DE.frequency_hz": 30.0,
              "rotor.pedestal.AMB_DE.damping_ratio": 0.05, "controller.extra_delay": 100e-6}
-    data = _truth_dataset(hmbtr, tmp_path / "data", truth)
+    data = truth_dataset(hmbtr, tmp_path / "data", truth)
     r = _calibrate(hmbtr, data, tmp_path / "cal", capsys)
     found = {e["type"]: e for e in r["effects"]}
     assert {"housing_mode", "time_delay"} <= set(found)
@@ -119,7 +94,7 @@ def test_two_effects_together_are_both_found(hmbtr, tmp_path, capsys):
 
 
 def test_data_the_model_fits_within_noise_gives_no_effect(hmbtr, tmp_path, capsys):
-    data = _truth_dataset(hmbtr, tmp_path / "data", {}, noise=0.02, seed=3)
+    data = truth_dataset(hmbtr, tmp_path / "data", {}, noise=0.02, seed=3)
     r = _calibrate(hmbtr, data, tmp_path / "cal", capsys)
     assert r["effects"] == [] and r["no_effect_found"]
     assert r["augmented_system"] is None

@@ -26,7 +26,7 @@ def rotor(shaft_builder):
 def test_modal_reduction_matches_full_receptance_below_first_mode(shaft_builder):
     m = rotor(shaft_builder)
     lin = modal_reduction(m, ["B1", "B2"], ["B1", "disk", "B2"], n_modes=16)
-    assert lin.inputs == ("B1.Fx", "B1.Fy", "B2.Fx", "B2.Fy", "base.ax", "base.ay")
+    assert lin.inputs == ("B1.Fx", "B1.Fy", "B2.Fx", "B2.Fy", "base.ax", "base.ay", "base.alphax", "base.alphay")
     assert "disk.vy" in lin.outputs
     f1 = modes(m).frequency_hz[0]
     f = np.linspace(0.1, 0.8, 5) * f1

@@ -38,6 +38,7 @@ def test_ship_rotor_first_critical_speed_near_950_rpm():
 
 def test_hmbtr_fe_reduction_gives_named_linear_model():
     lin = load_linear_model(EX / "hmbtr" / "rotor_fe.toml")
-    assert lin.inputs == ("AMB_DE.Fx", "AMB_DE.Fy", "AMB_NDE.Fx", "AMB_NDE.Fy", "base.ax", "base.ay")
+    assert lin.inputs == ("AMB_DE.Fx", "AMB_DE.Fy", "AMB_NDE.Fx", "AMB_NDE.Fy", "base.ax", "base.ay", "base.alphax",
+                          "base.alphay")
     assert "sensor_NDE.vy" in lin.outputs
     assert lin.n_states == 24

@@ -1,0 +1,36 @@
+"""The "measured" FRF datasets of the calibration tests: the analytic loop of a truth configuration (an SSP
+system with overrides the code under test never sees), with measurement noise and a band of lost coherence."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from orchestrator.dataset import write_dataset
+from orchestrator.frf import FrfEstimate
+from orchestrator.linear_providers import loop_from_system
+from orchestrator.linear_system import frequency_response
+from orchestrator.master import load_system
+
+H = 2e-4
+FREQ = np.geomspace(5.0, 1000.0, 90)
+
+
+def truth_dataset(system_dir, out, truth: dict, *, noise=0.01, seed=0):
+    """FRFs of the truth configuration of ``system_dir`` (exc -> sensor volts) with noise and a coherence gap."""
+    system = load_system(system_dir, overrides=truth)
+    try:
+        ss = loop_from_system(system, step_size=H, algorithm="gauss_seidel").state_space()
+    finally:
+        system.close()
+    cols = [list(ss.input_labels).index(n) for n in ("exc_DE_x", "exc_NDE_x")]  # the V/V channels
+    Hm = frequency_response(ss, FREQ)[:, :, cols]  # (n_f, n_out, n_in)
+    rng = np.random.default_rng(seed)
+    coh = np.full(Hm.shape, 0.98)
+    band = (FREQ > 55) & (FREQ < 70)  # a band of lost coherence (e.g. a mains harmonic)
+    coh[band] = 0.6
+    sigma = noise * np.where(band, 5.0, 1.0)[:, None, None]
+    Hm = Hm * (1 + sigma * (rng.normal(size=Hm.shape) + 1j * rng.normal(size=Hm.shape)) / np.sqrt(2))
+    est = FrfEstimate(FREQ, Hm, coh, ("exc_DE_x", "exc_NDE_x"), tuple(ss.output_labels), units="V/V",
+                      kind="multisine")
+    write_dataset(out, est, system="hmbtr", description="synthetic truth configuration")
+    return out
