@@ -74,7 +74,12 @@ REPEAT_SCRIPT = textwrap.dedent("""
             r = simulate_fmu(sys.argv[1], stop_time=1e-3, step_size=1e-4, output_interval=1e-4,
                              start_values={"bias_current": 0.7}, output=["axis_1.i_1"])
         values.append(float(r["axis_1.i_1"][-1]))
-    print("RESULT" + json.dumps({"values": values, "fmus_file": sys.modules["fmus"].__file__}))
+    print("RESULT" + json.dumps({"values": values, "fmus_file": sys.modules["fmus"].__file__}), flush=True)
+    # Skip interpreter teardown: FMPy frees the pythonfmu instances, and pythonfmu 0.7 corrupts the heap on free
+    # (docs/master.md; our master keeps instances alive). The regression tested here is the crash on reloading,
+    # during the 4 runs above; the teardown crash (about 1 run in 10) is that other, known bug.
+    import os
+    os._exit(0)
 """)
 
 
