@@ -179,6 +179,8 @@ class RotorFmu(DeclaredVariables, Fmi2Slave):
         self._dirty = True
         self._rotation_dirty = False
         self._rotation = (None, None)
+        self._dA_norm = 0.0
+        self._base_dirty = False  # a frame-motion input or validity parameter changed: check it before the step
         self._cache: dict[tuple[float, float], tuple[np.ndarray, np.ndarray]] = {}
         self._phi_cache: dict[tuple[float, float], tuple[np.ndarray, np.ndarray]] = {}
         self._Ad = self._Bd = None
@@ -294,6 +296,7 @@ class RotorFmu(DeclaredVariables, Fmi2Slave):
 
     def _set_base(self, k, v):
         self._base[k] = v
+        self._base_dirty = True
         name = BASE_INPUTS[k][0]
         leaf = name.split(".", 1)[1]
         if leaf[0] in "ag" and leaf[1:] in ("x", "y", "z"):
@@ -305,6 +308,7 @@ class RotorFmu(DeclaredVariables, Fmi2Slave):
 
     def _set_base_par(self, name, v):
         self._base_par[name] = float(v)
+        self._base_dirty = True
         if name.startswith("base.g0"):
             self._update_translation(name[-1])
 
@@ -369,34 +373,37 @@ class RotorFmu(DeclaredVariables, Fmi2Slave):
                 alpha = self._base[[_BASE_INDEX[f"base.alpha{a}"] for a in "xyz"]]
                 c, d = moving_base.coefficients(w, alpha, self._speed)
                 self._rotation = (base.state_matrix(c), base.forcing_vector(d))
+            dA = self._rotation[0]
+            self._dA_norm = float(np.abs(dA).sum(axis=1).max()) if dA is not None else 0.0
             self._rotation_dirty = False
         return self._rotation
 
-    def _check_base(self, t: float, h: float, dA) -> None:
+    def _check_base(self, t: float, h: float) -> None:
         """Refuse frame motion beyond the declared validity or too fast for the step (one-line errors)."""
-        for k, (name, unit, _) in enumerate(BASE_INPUTS):
-            v = self._base[k]
-            if not v or name.startswith("support_"):
-                continue
-            leaf = name.split(".", 1)[1]
-            kind = "alpha" if leaf.startswith("alpha") else leaf[0]
-            if kind == "g":
-                v = v - self._base_par[f"base.g0{leaf[1:]}"]
-            limit = self._base_par[_LIMIT_OF[kind]]
-            if not abs(v) <= limit:
-                raise ValueError(f"rotor FMU: input {name} = {v:g} {unit} at t = {t:g} s is beyond the declared "
-                                 f"validity {_LIMIT_OF[kind]} = {limit:g} {unit}")
-        if dA is not None and h * np.abs(dA).sum(axis=1).max() > _ETD_LIMIT:
+        if self._base_dirty:
+            for k, (name, unit, _) in enumerate(BASE_INPUTS):
+                v = self._base[k]
+                if not v or name.startswith("support_"):
+                    continue
+                leaf = name.split(".", 1)[1]
+                kind = "alpha" if leaf.startswith("alpha") else leaf[0]
+                if kind == "g":
+                    v = v - self._base_par[f"base.g0{leaf[1:]}"]
+                limit = self._base_par[_LIMIT_OF[kind]]
+                if not abs(v) <= limit:
+                    raise ValueError(f"rotor FMU: input {name} = {v:g} {unit} at t = {t:g} s is beyond the declared "
+                                     f"validity {_LIMIT_OF[kind]} = {limit:g} {unit}")
+            self._base_dirty = False
+        if h * self._dA_norm > _ETD_LIMIT:
             raise ValueError(f"rotor FMU: base rotation too fast for the step at t = {t:g} s: "
-                             f"h ||dA|| = {h * np.abs(dA).sum(axis=1).max():.3g} > {_ETD_LIMIT} "
-                             "(reduce the communication step)")
+                             f"h ||dA|| = {h * self._dA_norm:.3g} > {_ETD_LIMIT} (reduce the communication step)")
 
     def do_step(self, current_time: float, step_size: float) -> bool:
         Ad, Bd = self._matrices(step_size)
         dA, b = self._rotation_terms()
-        if self._base.any():
+        if self._base_dirty or dA is not None:
             try:
-                self._check_base(current_time, step_size, dA)
+                self._check_base(current_time, step_size)
             except ValueError as exc:  # pythonfmu drops an exception's text: log it and discard the step
                 self.log(str(exc), Fmi2Status.error)
                 return False
