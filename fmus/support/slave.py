@@ -37,6 +37,7 @@ from pythonfmu import Boolean, Fmi2Causality, Fmi2Slave, Fmi2Variability, Intege
 from pythonfmu.enums import Fmi2Status
 
 from fmus.errors import DefinitionError
+from fmus.fmi_variables import DeclaredVariables
 from fmus.support.catalog import butyl_shore_a40
 from fmus.support.element import ViscoelasticElement, ViscoelasticSupport
 from fmus.support.material import MasterCurveRangeWarning, Material
@@ -83,7 +84,7 @@ def _units() -> dict:
     return u
 
 
-class ViscoelasticSupportSlave(Fmi2Slave):
+class ViscoelasticSupportSlave(DeclaredVariables, Fmi2Slave):
     """Viscoelastic ring damper (generalized Maxwell, temperature shift) between stator and housing."""
 
     author = "rotorcosim"
@@ -186,6 +187,7 @@ class ViscoelasticSupportSlave(Fmi2Slave):
                     **out,
                 )
             )
+        self._check_interface()  # refuse an FMU built for other variables (stale build)
 
     # -- model construction -------------------------------------------------------------------------------
     def support(self) -> ViscoelasticSupport:
