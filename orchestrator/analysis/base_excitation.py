@@ -65,18 +65,22 @@ def monolithic(model, exc: BaseExcitation, t: np.ndarray, outputs: dict[str, str
     return {name: Y[:, model.output_index(o)] for name, o in outputs.items()}
 
 
-def line_amplitudes(t: np.ndarray, y: np.ndarray, frequencies_hz, *, settle_s: float) -> np.ndarray:
+def line_amplitudes(t: np.ndarray, y: np.ndarray, frequencies_hz, *, settle_s: float,
+                    trend_order: int = 0) -> np.ndarray:
     """Amplitudes [same unit as y] of the spectral lines at ``frequencies_hz`` after ``settle_s`` [s].
 
-    Least-squares fit of cos/sin at every line together (exact for lines that are not on FFT bins).
+    Least-squares fit of cos/sin at every line together (exact for lines that are not on FFT bins), with a
+    polynomial trend of ``trend_order`` in t (0: a constant) taking out a slow motion under the lines.
     """
     keep = t >= settle_s
     tt, yy = t[keep], y[keep]
-    cols = [np.ones_like(tt)]
+    tc = tt - tt.mean()
+    cols = [tc**k for k in range(trend_order + 1)]
     for f in frequencies_hz:
         cols += [np.cos(2 * np.pi * f * tt), np.sin(2 * np.pi * f * tt)]
     coef, *_ = np.linalg.lstsq(np.column_stack(cols), yy, rcond=None)
-    return np.hypot(coef[1::2], coef[2::2])
+    lines = coef[trend_order + 1:]
+    return np.hypot(lines[0::2], lines[1::2])
 
 
 @dataclass(frozen=True)

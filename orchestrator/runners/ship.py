@@ -58,17 +58,15 @@ def _stats(result, t, settle_s: float) -> _Stats:
                   float(np.sqrt(np.mean(i**2))))
 
 
-def _run(ssd: Path, law: str, *, duration_s: float, step_s: float | None, inputs: dict, overrides=None):
+def _run(ssd: Path, law: str, *, duration_s: float, step_s: float | None, inputs: dict):
+    """Co-simulate ``law`` on ``ssd`` for ``duration_s`` at ``step_s`` (controller sampled at the same step) or the
+    SSD's own step; ``inputs`` are constants or functions of the time array."""
     from orchestrator.master import load_system, simulate
 
-    over = dict(overrides or {})
-    system = load_system(ssd, parameter_set=f"law_{law}", overrides=over or None)
+    overrides = {"controller.sample_period": step_s} if step_s else None
+    system = load_system(ssd, parameter_set=f"law_{law}", overrides=overrides)
     try:
         h = step_s or system.structure.step_size
-        if step_s:
-            system.close()
-            over["controller.sample_period"] = h
-            system = load_system(ssd, parameter_set=f"law_{law}", overrides=over)
         n = int(round(duration_s / h))
         t = np.arange(n + 1) * h
         res = simulate(system, stop_time=n * h, step_size=h, algorithm="gauss_seidel",
@@ -103,17 +101,13 @@ def ship_seakeeping(example_dir: Path, *, law: str, duration_s: float = 40.0, se
     out.update({"step_s": h, "record_s": duration_s - settle_s,
                 "current_over_linear_range": stats.max_current_a / 0.5})
     if unbalance_g_mm:
-        out["unbalance_1x_mm"] = _line_amplitude(t, np.asarray(res["disk_x"]), speed, settle_s) * 1e3
+        from orchestrator.analysis.base_excitation import line_amplitudes
+
+        # a cubic in t takes the slow base motion out of the fit of the 1X line
+        amp = line_amplitudes(t, np.asarray(res["disk_x"]), [speed / (2 * np.pi)], settle_s=settle_s, trend_order=3)
+        out["unbalance_1x_mm"] = float(amp[0]) * 1e3
     return out
 
-
-def _line_amplitude(t, y, w: float, settle_s: float) -> float:
-    """Amplitude of the line at ``w`` [rad/s] in ``y`` after ``settle_s``; a cubic in t takes the slow base motion."""
-    keep = t >= settle_s
-    tt = t[keep] - t[keep].mean()
-    cols = np.column_stack([tt**0, tt, tt**2, tt**3, np.cos(w * tt), np.sin(w * tt)])
-    coef, *_ = np.linalg.lstsq(cols, y[keep], rcond=None)
-    return float(np.hypot(coef[4], coef[5]))
 
 
 @runner("ship_periodic_base")
