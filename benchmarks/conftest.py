@@ -48,3 +48,11 @@ def ship_rotor(tmp_path_factory) -> Path:
                     ignore=shutil.ignore_patterns("resources", "*.fmu"))
     install_fmus(build, examples)
     return examples / "ship_rotor"
+
+
+@pytest.fixture(scope="session")
+def hmbtr_native(hmbtr, tmp_path_factory) -> Path:
+    """The same HMBTR copy with its FMUs rebuilt as native (C) FMUs (``orchestrator.bench.native_variant``)."""
+    from orchestrator.bench import native_variant
+
+    return native_variant(hmbtr, tmp_path_factory.mktemp("native"))

@@ -82,5 +82,5 @@ def test_bench_hmbtr_monolithic_state_space(benchmark, system):
     ss = loop_from_system(system, step_size=H, algorithm="gauss_seidel").state_space()
     A, B, C, D = (np.asarray(m, dtype=float) for m in (ss.A, ss.B, ss.C, ss.D))
     u = np.zeros((N + 1, B.shape[1]))
-    wall = benchmark.pedantic(lambda: bench._step_state_space(A, B, C, D, u), rounds=3, iterations=1)
+    wall = benchmark.pedantic(lambda: bench._step_state_space([(A, B, C, D)], u)[0], rounds=3, iterations=1)
     benchmark.extra_info.update(us_per_step=1e6 * wall / N, states=A.shape[0])

@@ -91,8 +91,11 @@ class {name}(_Base):
 
 
 def discover_slaves() -> dict[str, Path]:
-    """``{kind: path}`` of every ``fmus/<kind>/slave.py`` (the rotor included)."""
-    return {p.parent.name: p for p in sorted(PACKAGE_DIR.glob("*/slave.py"))}
+    """``{kind: path}`` of every ``fmus/<kind>/slave.py`` (the rotor included), and of the signal-path effects
+    ``fmus/effects/<name>/slave.py`` as kind ``effects.<name>`` (FMU ``<name>.fmu``)."""
+    slaves = {p.parent.name: p for p in sorted(PACKAGE_DIR.glob("*/slave.py"))}
+    slaves.update({f"effects.{p.parent.name}": p for p in sorted(PACKAGE_DIR.glob("effects/*/slave.py"))})
+    return slaves
 
 
 def _slave_class(kind: str):
@@ -174,7 +177,7 @@ def build_fmu(kind: str, out_dir, *, rotor_definition=None, name: str | None = N
             extra.append(save_model_npz(model, stage / MODEL_FILE))
             if name is None and not hasattr(rotor_definition, "A0"):
                 name = f"{Path(rotor_definition).resolve().parent.name}_rotor"
-        name = _identifier(name or kind)
+        name = _identifier(name or kind.rpartition(".")[2])
         module_name = f"rotorcosim_{name}"
         script = stage / "script" / f"{module_name}.py"
         script.parent.mkdir()
@@ -198,12 +201,24 @@ def build_fmu(kind: str, out_dir, *, rotor_definition=None, name: str | None = N
     return Path(fmu)
 
 
-def build_all(out_dir, *, rotors=()) -> list[Path]:
+def build_any(kind: str, out_dir, *, native: bool = False, **kwargs) -> Path:
+    """:func:`build_fmu`, or the native (C) FMU of ``kind`` if ``native`` and the kind has one
+    (``fmus/native/kinds.py``); same arguments."""
+    if native:
+        from fmus.native.kinds import KINDS, build_native_fmu
+
+        if kind in KINDS:
+            return build_native_fmu(kind, out_dir, **kwargs)
+    return build_fmu(kind, out_dir, **kwargs)
+
+
+def build_all(out_dir, *, rotors=(), native: bool = False) -> list[Path]:
     """Build every discoverable subsystem FMU, plus one rotor FMU per definition in ``rotors``.
 
     ``examples/hmbtr/rotor.toml`` (as ``hmbtr_rotor``) is built too when it exists, and the PMB structure FMUs
     of :data:`PMB_STRUCTURES` (``pmb_structure``, ``pmb_structure_verification``). A slave whose import or
-    build fails is skipped with a warning.
+    build fails is skipped with a warning. ``native``: build the native (C) variant of every kind that has
+    one (fmus/native), pythonfmu for the others.
     """
     for r in rotors:  # fail before building anything
         r = r[0] if isinstance(r, tuple) else r
@@ -214,7 +229,7 @@ def build_all(out_dir, *, rotors=()) -> list[Path]:
         if kind == "rotor":
             continue
         try:
-            paths.append(build_fmu(kind, out_dir))
+            paths.append(build_any(kind, out_dir, native=native))
         except Exception as exc:  # noqa: BLE001 - a broken peer slave must not stop the others
             warnings.warn(f"skipping FMU {kind!r}: {type(exc).__name__}: {exc}", stacklevel=2)
     rotor_list = [(r, None) if not isinstance(r, tuple) else r for r in rotors]
@@ -225,10 +240,10 @@ def build_all(out_dir, *, rotors=()) -> list[Path]:
             rotor_list.append((default, "hmbtr_rotor"))
     for k, (rotor, name) in enumerate(rotor_list):
         if k < len(rotors):  # asked for explicitly: errors propagate
-            paths.append(build_fmu("rotor", out_dir, rotor_definition=rotor, name=name))
+            paths.append(build_any("rotor", out_dir, native=native, rotor_definition=rotor, name=name))
             continue
         try:
-            paths.append(build_fmu("rotor", out_dir, rotor_definition=rotor, name=name))
+            paths.append(build_any("rotor", out_dir, native=native, rotor_definition=rotor, name=name))
         except Exception as exc:  # noqa: BLE001 - the default example rotor is optional
             warnings.warn(f"skipping rotor FMU for {rotor}: {type(exc).__name__}: {exc}", stacklevel=2)
     for system, parameter_set, name in PMB_STRUCTURES:
@@ -238,7 +253,7 @@ def build_all(out_dir, *, rotors=()) -> list[Path]:
             from fmus.support.pmb_structure import load_structure_model
 
             model = load_structure_model(system, parameter_set=parameter_set)
-            paths.append(build_fmu("rotor", out_dir, rotor_definition=model, name=name))
+            paths.append(build_any("rotor", out_dir, native=native, rotor_definition=model, name=name))
         except Exception as exc:  # noqa: BLE001 - like the default example rotor, optional
             warnings.warn(f"skipping PMB structure FMU {name!r}: {type(exc).__name__}: {exc}", stacklevel=2)
     return paths
@@ -256,7 +271,22 @@ def _postprocess(fmu: Path, instance) -> None:
     """Rewrite ``modelDescription.xml`` inside ``fmu``: units, descriptions kept, ModelStructure fixed."""
     with zipfile.ZipFile(fmu) as z:
         entries = {info.filename: z.read(info.filename) for info in z.infolist()}
-    root = ET.fromstring(entries["modelDescription.xml"])
+    root = complete_description(ET.fromstring(entries["modelDescription.xml"]), instance)
+    entries["modelDescription.xml"] = ET.tostring(root, encoding="UTF-8", xml_declaration=True)
+    # The variable list the value references were assigned from: the slave checks it when instantiated, so an
+    # FMU built by an older rotorcosim fails loudly instead of mixing up its variables (fmus/fmi_variables.py).
+    names = [sv.get("name") for sv in root.find("ModelVariables")]
+    entries[f"resources/{INTERFACE_FILE}"] = json.dumps(names).encode()
+    tmp = fmu.with_suffix(".fmu.tmp")
+    with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as z:
+        for name, data in entries.items():
+            z.writestr(name, data)
+    tmp.replace(fmu)
+
+
+def complete_description(root: ET.Element, instance) -> ET.Element:
+    """Complete pythonfmu's modelDescription ``root`` of slave ``instance`` in place (also used by the native
+    FMUs, fmus/native/package.py): description, units, ModelStructure with the true dependencies."""
     if getattr(instance, "fmu_description", None):
         root.set("description", instance.fmu_description)
     units: dict[str, str] = dict(getattr(instance, "fmi_units", {}) or {})
@@ -279,6 +309,14 @@ def _postprocess(fmu: Path, instance) -> None:
         pos = list(root).index(root.find("CoSimulation")) + 1
         root.insert(pos, ud)
 
+    if getattr(instance, "sampled_data", False):
+        # The sampled-data timing convention (fmus/controller/sampled.py): the master steps it first.
+        va = root.find("VendorAnnotations")
+        if va is None:
+            va = ET.Element("VendorAnnotations")
+            root.insert(list(root).index(root.find("ModelVariables")), va)
+        ET.SubElement(ET.SubElement(va, "Tool", name="org.rotorcosim"), "SampledData")
+
     inputs = [sv.get("name") for sv in variables if sv.get("causality") == "input"]
     outputs = [sv.get("name") for sv in variables if sv.get("causality") == "output"]
     old = root.find("ModelStructure")
@@ -294,13 +332,4 @@ def _postprocess(fmu: Path, instance) -> None:
             ET.SubElement(out_node, "Unknown", index=str(index[name]), dependencies=idx)
             ET.SubElement(init_node, "Unknown", index=str(index[name]), dependencies=idx)
     ET.indent(root)
-    entries["modelDescription.xml"] = ET.tostring(root, encoding="UTF-8", xml_declaration=True)
-    # The variable list the value references were assigned from: the slave checks it when instantiated, so an
-    # FMU built by an older rotorcosim fails loudly instead of mixing up its variables (fmus/fmi_variables.py).
-    names = [sv.get("name") for sv in root.find("ModelVariables")]
-    entries[f"resources/{INTERFACE_FILE}"] = json.dumps(names).encode()
-    tmp = fmu.with_suffix(".fmu.tmp")
-    with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as z:
-        for name, data in entries.items():
-            z.writestr(name, data)
-    tmp.replace(fmu)
+    return root

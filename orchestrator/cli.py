@@ -30,9 +30,16 @@ def _json_default(obj):
     return str(obj)
 
 
+class _Parser(argparse.ArgumentParser):
+    """An argument parser whose errors are one line (argparse's own print the usage block first)."""
+
+    def error(self, message):
+        self.exit(2, f"{self.prog}: error: {message} (see '{self.prog} --help')\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
     """Return the top-level parser with every subcommand module registered."""
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="rotorcosim",
         description="FMI co-simulation for rotating machinery on magnetic, viscoelastic and moving supports.",
     )

@@ -1,4 +1,4 @@
-"""Measured datasets: a directory with ``dataset.toml`` and CSV files (format: docs/DATA_FORMATS.md).
+"""Measured datasets: a directory with ``dataset.toml`` and CSV files (format: docs/data-formats.md).
 
 ``dataset.toml``::
 
@@ -9,6 +9,8 @@
     description = "closed-loop stepped sine, perturbation added to the controller output"
     complete = true           # false when the experiment failed midway; `reason` then says why
     reason = ""
+    averages = 16             # optional: averages behind each FRF line (noise floor from the coherence)
+    noise_relative = 0.01     # optional: declared RMS relative complex error of each FRF line
 
     [[channels]]
     input = "exc_NDE_x"       # frf: the excited input; timeseries / unbalance_response: optional
@@ -125,6 +127,8 @@ class Dataset:
     reason: str = ""
     path: str = ""
     extra: dict = field(default_factory=dict)
+    averages: int | None = None  # averages behind each FRF line (noise floor from coherence)
+    noise_relative: float | None = None  # declared RMS relative complex error of each FRF line
 
     def frf_estimate(self) -> FrfEstimate:
         """The FRF channels as one matrix (inputs/outputs in order of appearance; missing pairs NaN).
@@ -416,11 +420,24 @@ def read_dataset(
         )
     complete = exp_field("complete", (bool,), True)
     reason = exp_field("reason", (str,), "")
-    known = {"kind", "system", "speed_rpm", "description", "complete", "reason"}
+    # What the data can resolve (calibration's noise floor): the number of averages behind each FRF line
+    # (with the coherence it gives the variance of an H1 estimate) and/or a declared relative noise level.
+    averages = exp_field("averages", (int,), None)
+    if averages is not None and averages < 1:
+        raise t.fail(_experiment_line(text, "averages"), "experiment.averages", f"must be >= 1, got {averages}")
+    noise_relative = exp_field("noise_relative", (int, float), None)
+    if noise_relative is not None and not (math.isfinite(noise_relative) and 0 < noise_relative < 1):
+        raise t.fail(_experiment_line(text, "noise_relative"), "experiment.noise_relative",
+                     f"must be a relative level in (0, 1), got {noise_relative}")
+    known = {"kind", "system", "speed_rpm", "description", "complete", "reason", "averages", "noise_relative"}
     extra = {k: v for k, v in exp.items() if k not in known}
 
     raw = doc.get("channels")
     if not isinstance(raw, list) or not raw or not all(isinstance(c, dict) for c in raw):
+        if not complete:
+            # The partial dataset of a failed experiment: its recorded reason is the useful message.
+            raise t.fail(_experiment_line(text, "complete"), "experiment.complete",
+                         f"false and no channel was recorded: {reason or 'no reason given'}")
         raise t.fail(None, "channels", "needs at least one [[channels]] table")
     reader = {
         "frf": _read_frf_channel,
@@ -456,6 +473,8 @@ def read_dataset(
         reason=reason,
         path=str(directory),
         extra=extra,
+        averages=averages,
+        noise_relative=None if noise_relative is None else float(noise_relative),
     )
 
 
@@ -512,6 +531,11 @@ class _Context:
     def csv(self, i, c) -> tuple[Path, list[str], np.ndarray, list[int], int]:
         name = self.string(i, c, "file")
         path = self.directory / name
+        # A dataset is a folder: a reference that leaves it (.., an absolute path, a link out) is refused
+        # before anything is read, and the name is not echoed (it may be crafted to probe the machine).
+        root = self.directory.resolve()
+        if root not in path.resolve().parents:
+            raise self.fail(i, "file", "must name a file inside the dataset folder")
         if not path.is_file():
             raise self.fail(i, "file", f"file {name!r} not found in {self.directory}")
         header, data, lines, header_line = _parse_csv(path)

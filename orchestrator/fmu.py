@@ -22,15 +22,13 @@ from __future__ import annotations
 
 import collections
 import ctypes
-import functools
-import tempfile
 import zipfile
 from dataclasses import dataclass
 from pathlib import Path
 from types import MappingProxyType
 
 import numpy as np
-from fmpy import extract, read_model_description
+from fmpy import read_model_description
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import (
     FMU2Slave,
@@ -41,7 +39,7 @@ from fmpy.fmi2 import (
 )
 
 from orchestrator.errors import FmuDiscard, FmuError, FmuStepError, SspError, WiringError
-from orchestrator.safety import check_zip_members, parse_xml
+from orchestrator.safety import parse_xml
 
 __all__ = ["Variable", "FmuDescription", "read_description", "start_values", "Port", "FmuInstance", "STATUS"]
 
@@ -93,12 +91,12 @@ class FmuDescription:
             ) from None
 
 
-@functools.cache
-def _extract(path: Path, mtime_ns: int) -> Path:
-    """Extract each FMU file once per process (instances of one FMU share the unzip directory)."""
-    with zipfile.ZipFile(path) as archive:
-        check_zip_members(archive, str(path))
-    return Path(extract(str(path), tempfile.mkdtemp(prefix=f"rotorcosim-{path.stem}-")))
+def _extract(path: Path) -> Path:
+    """The unpacked FMU, from the content-addressed cache (:mod:`orchestrator.fmu_cache`): one copy per
+    distinct archive for every run, instance and process, checked against zip-slip and zip bombs."""
+    from orchestrator.fmu_cache import unpack
+
+    return unpack(path)
 
 
 def read_description(path: str | Path, *, component: str) -> FmuDescription:
@@ -123,7 +121,7 @@ def read_description(path: str | Path, *, component: str) -> FmuDescription:
             hint = " (the project's FMUs are build outputs: run 'rotorcosim build-fmus')"
         raise FmuError(f"component {component!r}: FMU file not found: {path}{hint}")
     try:
-        unzip = _extract(path, path.stat().st_mtime_ns)
+        unzip = _extract(path)
     except zipfile.BadZipFile as exc:
         raise FmuError(f"component {component!r}: {path} is not an FMU (zip) archive: {exc}") from None
     except SspError as exc:
@@ -146,7 +144,7 @@ def read_description(path: str | Path, *, component: str) -> FmuDescription:
         variables[v.name] = Variable(
             v.name,
             int(v.valueReference),
-            v.type,
+            "Integer" if v.type == "Enumeration" else v.type,  # FMI 2.0: enumerations go as integers
             v.causality,
             v.variability,
             v.initial,
@@ -163,6 +161,7 @@ def read_description(path: str | Path, *, component: str) -> FmuDescription:
                 d.name for d in unknown.dependencies if d.causality == "input"
             )
     cs = md.coSimulation
+    _check_binary(unzip, path, cs.modelIdentifier, component)
     return FmuDescription(
         path=path,
         unzip_dir=unzip,
@@ -173,6 +172,21 @@ def read_description(path: str | Path, *, component: str) -> FmuDescription:
         can_handle_variable_step=bool(getattr(cs, "canHandleVariableCommunicationStepSize", True)),
         only_one_per_process=bool(getattr(cs, "canBeInstantiatedOnlyOncePerProcess", False)),
         generation_tool=md.generationTool or "",
+    )
+
+
+def _check_binary(unzip: Path, path: Path, model_identifier: str, component: str) -> None:
+    """FmuError naming the component and the FMU's platforms if it has no binary for this one."""
+    import fmpy
+
+    if (unzip / "binaries" / fmpy.platform / f"{model_identifier}{fmpy.sharedLibraryExtension}").is_file():
+        return
+    binaries = unzip / "binaries"
+    have = sorted(p.name for p in binaries.iterdir() if p.is_dir() and any(p.iterdir())) if binaries.is_dir() else []
+    raise FmuError(
+        f"component {component!r}: {path.name} has no binary for this platform ({fmpy.platform}: "
+        f"binaries/{fmpy.platform}/{model_identifier}{fmpy.sharedLibraryExtension}); it has "
+        + (", ".join(have) if have else "no binaries at all (source-only FMUs are not compiled here)")
     )
 
 
@@ -285,7 +299,9 @@ class FmuInstance:
     def _fail(self, function: str, status: int, time: float, cls=FmuStepError):
         self.fatal = self.fatal or status == 4
         status_name = STATUS[status] if 0 <= status < len(STATUS) else f"status {status}"
-        last = f": FMU says {self.log[-1]!r}" if self.log else ""
+        # pythonfmu logs its generic "Fatal py exception" after the slave's own reason: quote the reason.
+        said = [m for m in self.log if not m.startswith("Fatal py exception")] or list(self.log)
+        last = f": FMU says {said[-1]!r}" if said else ""
         raise cls(f"component {self.name!r}: {function} returned {status_name} at t={time:.9g} s{last}")
 
     def check(self, status: int, function: str, time: float) -> None:
@@ -293,7 +309,13 @@ class FmuInstance:
         if status > 1:
             self._fail(function, status, time, FmuDiscard if status == 2 else FmuStepError)
 
+    #: Called as ``trace(component, function, time)`` before every call outside the hot loop (set by
+    #: :mod:`orchestrator.isolation` in its child process to leave a breadcrumb), or None.
+    trace = None
+
     def _call(self, function: str, *args, time: float = float("nan"), cls=FmuError):
+        if FmuInstance.trace is not None:
+            FmuInstance.trace(self.name, function, time)
         try:
             return getattr(self._slave, function)(*args)
         except FMICallException as exc:
@@ -306,6 +328,8 @@ class FmuInstance:
     def instantiate(self) -> None:
         """fmi2Instantiate (loads the shared library for this instance)."""
         d = self.description
+        if FmuInstance.trace is not None:
+            FmuInstance.trace(self.name, "instantiate", float("nan"))
         self._slave = FMU2Slave(
             guid=d.guid,
             unzipDirectory=str(d.unzip_dir),
@@ -324,8 +348,9 @@ class FmuInstance:
             self._slave.instantiate(callbacks=self._callbacks, loggingOn=True)
         except Exception as exc:  # noqa: BLE001 - FMPy raises a bare Exception when instantiation fails
             self._slave = None
+            last = f": FMU says {self.log[-1]!r}" if self.log else ""  # the FMU's own reason (native FMUs log it)
             raise FmuError(
-                f"component {self.name!r}: fmi2Instantiate failed for {d.path.name}: {exc}"
+                f"component {self.name!r}: fmi2Instantiate failed for {d.path.name}: {exc}{last}"
             ) from None
         self._component = self._slave.component
         dll = self._slave.dll

@@ -74,6 +74,9 @@ class FrfEstimate:
         succeeded are held.
     reason : str
         Why the estimate is incomplete ('' when complete).
+    settling : tuple of dict
+        Stepped sine: per run ``{input, frequency_hz, settle_s, extensions, settled, last_change}`` (the
+        settle time used, how often it was doubled, whether the point settled); empty otherwise.
     """
 
     frequency_hz: np.ndarray
@@ -85,6 +88,7 @@ class FrfEstimate:
     kind: str = ""
     complete: bool = True
     reason: str = ""
+    settling: tuple = ()
 
     def __post_init__(self):
         f = _frozen(self.frequency_hz, float).reshape(-1)

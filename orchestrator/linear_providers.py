@@ -137,16 +137,22 @@ def _amp_build(params: Mapping, h: float, fmu: Path) -> DiscreteComponent:
     axes = sorted({n.split(".")[0] for n in ins})
     wa = 2 * np.pi * p.bandwidth_hz
     ad = np.exp(-wa * h)
+    # F_mean: the force averaged over the step with u and x held. The current i(s) = i* + (i_n - i*) e^{-wa s}
+    # (i* = k_a u) has the mean i* + (i_n - i*) (1 - ad) / (wa h); on the state after the step,
+    # i_n - i* = (i_{n+1} - i*) / ad, so mean = g i_{n+1} + (1 - g) i* with g = (e^{wa h} - 1) / (wa h).
+    g = np.expm1(wa * h) / (wa * h)
     n = len(axes)
     A, B = np.eye(n) * ad, np.zeros((n, len(ins)))
     C, D = np.zeros((len(outs), n)), np.zeros((len(outs), len(ins)))
     for k, ax in enumerate(axes):
         B[k, ins.index(f"{ax}.u")] = (1 - ad) * p.amplifier_gain
-        for name, c, d in ((f"{ax}.F", k_i, -k_x), (f"{ax}.i_c", 1.0, 0.0), (f"{ax}.i_1", 1.0, 0.0),
-                           (f"{ax}.i_2", -1.0, 0.0)):
+        for name, c, d in ((f"{ax}.F", k_i, -k_x), (f"{ax}.F_mean", k_i * g, -k_x), (f"{ax}.i_c", 1.0, 0.0),
+                           (f"{ax}.i_1", 1.0, 0.0), (f"{ax}.i_2", -1.0, 0.0)):
             if name in outs:
                 C[outs.index(name), k] = c
                 D[outs.index(name), ins.index(f"{ax}.x")] = d
+        if f"{ax}.F_mean" in outs:
+            D[outs.index(f"{ax}.F_mean"), ins.index(f"{ax}.u")] = k_i * (1 - g) * p.amplifier_gain
     return DiscreteComponent("amplifier", A, B, C, D, ins, outs)
 
 
@@ -164,59 +170,80 @@ def _ctl_params(params):
 
 
 def _ctl_build(params: Mapping, h: float, fmu: Path) -> DiscreteComponent:
-    """The sampled controller at communication step ``h == Ts`` (see fmus/controller/sampled.py timing).
+    """The sampled controller at communication step ``h = Ts / N`` (timing: fmus/controller/sampled.py).
 
-    Read after the step from t_k: the due sample k+1 computed with the inputs held since t_k,
-    ``seq[0] = Cd x_{k+1} + Dd ks y_k``; earlier samples ``w[k+1-j]`` come from a history held in the state;
-    the output is ``(1 - a) seq[n] + a seq[n+1]`` for a total delay of ``n + a`` samples.
+    State ``[x, c_k, c_{k-1}, ..., c_{k-R+1}]``: the law's state and the last R DAC commands (all four
+    channels). The step of phase 0 (``n = k N``) takes sample k from the inputs set before it:
+    ``c_k = Cd x_k + Dd ks y + exc`` on the law's channels, ``exc`` on the others, ``x <- Ad x + Bd ks y``,
+    the history shifts; the other phases hold. The output read after a phase-j step is the delayed DAC
+    signal averaged over it, ``sum_r w_r(j) c_{k-r}`` with the overlap weights
+    :func:`fmus.controller.sampled.hold_weights` of the same convention: no direct feedthrough on ``u``
+    (``v = ks y`` keeps it). N = 1 gives a time-invariant model; N > 1 an N-periodic one (``phases``).
     """
     from fmus.controller import controller_discrete_ss
     from fmus.controller.laws import controller_channels
+    from fmus.controller.sampled import hold_weights, total_delay
+    from fmus.errors import DefinitionError
 
     p = _ctl_params(params)
     Ad, Bd, Cd, Dd, Ts = controller_discrete_ss(p)
-    if abs(h - Ts) > 1e-9 * Ts:
-        raise WiringError(f"linear model: controller period {Ts} s differs from the communication step {h} s; "
-                          "the analytic model needs them equal")
+    try:
+        delay = total_delay(p)
+    except DefinitionError as exc:
+        raise WiringError(f"linear model: controller {exc}") from None
+    N = int(round(Ts / h)) if h > 0 else 0
+    if N < 1 or abs(N * h - Ts) > 1e-9 * Ts:
+        raise WiringError(
+            f"linear model: the communication step {h:g} s does not divide the controller period "
+            f"sample_period = {Ts:g} s; use a step Ts/N (N = 1, 2, 3, ...: e.g. {Ts / 4:g} s)")
     ins, outs, _ = _fmu_inputs_outputs(fmu)
     used = [c - 1 for c in controller_channels(p)]
     ks = p.sensor_gain
+    nch = 4
     y_cols = [ins.index(f"ch_{c + 1}.y") for c in used]
-    nx, m = Ad.shape[0], len(used)
-    delay = p.computation_delay + p.extra_delay / Ts
-    n = int(np.floor(delay + 1e-9))
-    a = max(delay - n, 0.0)
-    nh = n + 1                       # history slots w[k], ..., w[k-n]
-    N = nx + nh * m
-    A, B = np.zeros((N, N)), np.zeros((N, len(ins)))
-    A[:nx, :nx] = Ad
-    B[:nx, y_cols] = Bd * ks
-    A[nx:nx + m, :nx] = Cd           # slot 0 <- w[k] = Cd x_k + Dd ks y_k
-    B[nx:nx + m, y_cols] = Dd * ks
-    for j in range(1, nh):
-        A[nx + j * m:nx + (j + 1) * m, nx + (j - 1) * m:nx + j * m] = np.eye(m)
-    # seq[0] on (x_{k+1}, y_k); seq[j >= 1] = history slot j - 1.
-    Cw, Dw = np.zeros((m, N)), np.zeros((m, len(ins)))
-    for weight, idx in ((1.0 - a, n), (a, n + 1)):
-        if weight == 0.0:
-            continue
-        if idx == 0:
-            Cw[:, :nx] += weight * Cd
-            Dw[:, y_cols] += weight * Dd * ks
-        else:
-            Cw[:, nx + (idx - 1) * m:nx + idx * m] += weight * np.eye(m)
-    C, D = np.zeros((len(outs), N)), np.zeros((len(outs), len(ins)))
-    for k in range(4):
-        name_u, name_v = f"ch_{k + 1}.u", f"ch_{k + 1}.v"
-        if name_u in outs:
-            D[outs.index(name_u), ins.index(f"ch_{k + 1}.exc")] = 1.0
-            if k in used:
-                i = used.index(k)
-                C[outs.index(name_u)] = Cw[i]
-                D[outs.index(name_u)] += Dw[i]
-        if name_v in outs:
-            D[outs.index(name_v), ins.index(f"ch_{k + 1}.y")] = ks
-    return DiscreteComponent("controller", A, B, C, D, ins, outs)
+    e_cols = [ins.index(f"ch_{k + 1}.exc") for k in range(nch)]
+    nx = Ad.shape[0]
+    # History depth: a step overlaps the holds of samples back to (delay + Ts) / Ts.
+    K = int(np.ceil(delay / Ts - 1e-9)) + 2
+    R = K + 1
+    Ns = nx + R * nch
+
+    def slot(r):
+        return slice(nx + r * nch, nx + (r + 1) * nch)
+
+    # Phase 0: take the sample.
+    A0, B0 = np.zeros((Ns, Ns)), np.zeros((Ns, len(ins)))
+    A0[:nx, :nx] = Ad
+    B0[:nx, y_cols] = Bd * ks
+    for i, c in enumerate(used):
+        A0[nx + c, :nx] = Cd[i]
+        B0[nx + c, y_cols] = Dd[i] * ks
+    for k in range(nch):
+        B0[nx + k, e_cols[k]] = 1.0
+    for r in range(1, R):
+        A0[slot(r), slot(r - 1)] = np.eye(nch)
+    Ahold, Bhold = np.eye(Ns), np.zeros((Ns, len(ins)))
+
+    D = np.zeros((len(outs), len(ins)))
+    for k in range(nch):
+        if f"ch_{k + 1}.v" in outs:
+            D[outs.index(f"ch_{k + 1}.v"), ins.index(f"ch_{k + 1}.y")] = ks
+    phases = []
+    for j in range(N):
+        C = np.zeros((len(outs), Ns))
+        # After the phase-j step of period k the newest command is c_k: offset the clock by K periods so
+        # that every index is >= 0 (the weights depend on the phase only).
+        for m, wt in hold_weights(delay, Ts, (K + j / N) * Ts, (K + (j + 1) / N) * Ts):
+            r = K - m
+            if not 0 <= r < R:
+                raise AssertionError(f"controller history slot {r} out of range")  # R covers the delay
+            for k in range(nch):
+                if f"ch_{k + 1}.u" in outs:
+                    C[outs.index(f"ch_{k + 1}.u"), nx + r * nch + k] += wt
+        A, B = (A0, B0) if j == 0 else (Ahold, Bhold)
+        phases.append((A, B, C, D))
+    A, B, C, D = phases[0]
+    return DiscreteComponent("controller", A, B, C, D, ins, outs, tuple(phases) if N > 1 else ())
 
 
 def _ctl_tags(params, fmu):
@@ -336,10 +363,16 @@ class _bind:
         self.fn, self.fmu = fn, Path(fmu)
 
     def __call__(self, params, h):
-        return self.fn(params, h, self.fmu)
+        from orchestrator.bundle import resolve
+
+        # On a Dask worker elsewhere the FMU is in the unpacked bundle of its folder.
+        return self.fn(params, h, Path(resolve(self.fmu)))
 
     def __eq__(self, other):
         return isinstance(other, _bind) and (self.fn, self.fmu) == (other.fn, other.fmu)
 
     def __hash__(self):
         return hash((self.fn, self.fmu))
+
+
+import orchestrator.calibration.effect_providers  # noqa: E402,F401 - registers the effect FMUs (H8)

@@ -17,7 +17,22 @@ loop is the single discrete state space ::
     s_k  = Q y_k = Q Cz z_k               (system outputs recorded at t_k)
 
 so the co-simulated trajectory and this model must agree to rounding: any difference is a bug in one of
-them, not a modelling error. Connection offsets shift the operating point only and are ignored here (they do
+them, not a modelling error.
+
+Periodic components. A sampled component stepped at ``h = Ts / N`` (the controller, sampling every N-th
+macro step) is *N-periodic*: its matrices depend on the phase ``j = n mod N`` of the step from ``t_n``
+(:attr:`DiscreteComponent.phases`). The loop is then the periodic system
+``z_{n+1} = A_j z_n + B_j e_n``, ``s_n = C_j z_n + D_j e_n`` (:class:`PeriodicSystem`, phase 0 at the
+start time). Its response to ``e_n = exp(i w n h)`` is ``exp(i w n h) q_{n mod N}`` in steady state: a
+fundamental at ``w`` plus aliases at ``w + 2 pi m / Ts``. The FRF this module returns is the
+**fundamental harmonic of the h-rate record**, ``mean_j q_j`` -- what a stepped sine identified from the
+co-simulation's records at the macro step measures. It is exactly the FRF of the time-invariant average of
+the N phase-shifted copies of the system, realized with N state slots (slot j holds the copy about to take
+a phase-j step): :meth:`PeriodicSystem.averaged`, a plain discrete state space at ``dt = h`` that the
+FRF code below evaluates unchanged. Poles are those of the lifted map over one period (the monodromy
+``A_{N-1} ... A_0``, at ``Ts``), given at the macro step as principal N-th roots
+(:meth:`PeriodicSystem.poles`; frequencies within +-1/(2 Ts)). With N = 1 all of this is the plain LTI
+model. Connection offsets shift the operating point only and are ignored here (they do
 not change an FRF); :func:`interconnect_jacobi` says so by refusing them unless ``ignore_offsets=True``.
 """
 
@@ -43,6 +58,9 @@ class DiscreteComponent:
         ``(n, n)``, ``(n, m)``, ``(p, n)``, ``(p, m)`` matrices (module docstring).
     inputs, outputs : tuple of str
         Variable names, in the order of the columns of B / rows of C.
+    phases : tuple of (A, B, C, D), optional
+        For an N-periodic component (a sampled controller at ``h = Ts / N``): the matrices of the step of
+        phase ``j = n mod N``, ``j = 0..N-1`` (``A, B, C, D`` above are phase 0). Empty: time-invariant.
     """
 
     name: str
@@ -52,6 +70,18 @@ class DiscreteComponent:
     D: np.ndarray
     inputs: tuple[str, ...]
     outputs: tuple[str, ...]
+    phases: tuple = ()
+
+    @property
+    def period(self) -> int:
+        """Number of macro steps after which the matrices repeat (1: time-invariant)."""
+        return max(len(self.phases), 1)
+
+    def phase(self, j: int):
+        """``(A, B, C, D)`` of the step of phase ``j`` (any integer, taken modulo the period)."""
+        if not self.phases:
+            return self.A, self.B, self.C, self.D
+        return self.phases[j % len(self.phases)]
 
 
 @dataclass(frozen=True)
@@ -74,10 +104,11 @@ def _blocks(components, connections, system_inputs, system_outputs, ignore_offse
         nx, ny, nu = nx + c.A.shape[0], ny + len(c.outputs), nu + len(c.inputs)
     nw = 0
     for c in components:
-        if np.any(c.D):
+        if any(np.any(c.phase(j)[3]) for j in range(c.period)):
             w_off[c.name] = nx + nw
             nw += len(c.inputs)
     nz = nx + nw
+    period = int(np.lcm.reduce([c.period for c in components])) if components else 1
 
     def out_index(ref):
         name, var = ref
@@ -97,18 +128,24 @@ def _blocks(components, connections, system_inputs, system_outputs, ignore_offse
         except ValueError:
             raise WiringError(f"linear model: component {name!r} has no input {var!r}") from None
 
-    Az, Bz, Cz = np.zeros((nz, nz)), np.zeros((nz, nu)), np.zeros((ny, nz))
-    for c in components:
-        xs = slice(x_off[c.name], x_off[c.name] + c.A.shape[0])
-        us = slice(u_off[c.name], u_off[c.name] + len(c.inputs))
-        ys = slice(y_off[c.name], y_off[c.name] + len(c.outputs))
-        Az[xs, xs] = c.A
-        Bz[xs, us] = c.B
-        Cz[ys, xs] = c.C
-        if c.name in w_off:
-            ws = slice(w_off[c.name], w_off[c.name] + len(c.inputs))
-            Bz[ws, us] = np.eye(len(c.inputs))
-            Cz[ys, ws] = c.D
+    def stacked(j):
+        Az, Bz, Cz = np.zeros((nz, nz)), np.zeros((nz, nu)), np.zeros((ny, nz))
+        for c in components:
+            A, B, C, D = c.phase(j)
+            xs = slice(x_off[c.name], x_off[c.name] + c.A.shape[0])
+            us = slice(u_off[c.name], u_off[c.name] + len(c.inputs))
+            ys = slice(y_off[c.name], y_off[c.name] + len(c.outputs))
+            Az[xs, xs] = A
+            Bz[xs, us] = B
+            Cz[ys, xs] = C
+            if c.name in w_off:
+                ws = slice(w_off[c.name], w_off[c.name] + len(c.inputs))
+                Bz[ws, us] = np.eye(len(c.inputs))
+                Cz[ys, ws] = D
+        return Az, Bz, Cz
+
+    phases = [stacked(j) for j in range(period)]
+    Az, Bz, Cz = phases[0]
 
     P = np.zeros((nu, ny))
     for conn in connections:
@@ -128,7 +165,142 @@ def _blocks(components, connections, system_inputs, system_outputs, ignore_offse
         Q[i, out_index(ref)] += factor
 
     return dict(Az=Az, Bz=Bz, Cz=Cz, P=P, E=E, Q=Q, names_in=names_in, names_out=names_out,
-                x_off=x_off, w_off=w_off, y_off=y_off, u_off=u_off, nz=nz, comp=comp)
+                x_off=x_off, w_off=w_off, y_off=y_off, u_off=u_off, nz=nz, comp=comp, phases=phases,
+                period=period)
+
+
+@dataclass(frozen=True)
+class PeriodicSystem:
+    """``z_{n+1} = A_j z_n + B_j e_n``, ``s_n = C_j z_n + D_j e_n`` with ``j = n mod N`` (module docstring).
+
+    Attributes
+    ----------
+    phases : tuple of (A, B, C, D)
+        ``N`` tuples of ``(nz, nz)``, ``(nz, ne)``, ``(ns, nz)``, ``(ns, ne)`` arrays.
+    dt : float
+        Macro step ``h`` [s].
+    inputs, outputs : tuple of str
+        System input / output names.
+    """
+
+    phases: tuple
+    dt: float
+    inputs: tuple[str, ...]
+    outputs: tuple[str, ...]
+
+    @property
+    def period(self) -> int:
+        return len(self.phases)
+
+    def averaged(self) -> control.StateSpace:
+        """The time-invariant average of the N phase-shifted copies, at ``dt = h``: its FRF is the
+        fundamental harmonic of the h-rate record (module docstring). N = 1: the system itself."""
+        N = self.period
+        if N == 1:
+            A, B, C, D = self.phases[0]
+            return control.ss(A, B, C, D, self.dt, inputs=list(self.inputs), outputs=list(self.outputs))
+        nz, ne = self.phases[0][1].shape
+        ns = self.phases[0][2].shape[0]
+        A, B = np.zeros((N * nz, N * nz)), np.zeros((N * nz, ne))
+        C, D = np.zeros((ns, N * nz)), np.zeros((ns, ne))
+        for j, (Aj, Bj, Cj, Dj) in enumerate(self.phases):
+            nxt = (j + 1) % N  # the copy in slot j takes a phase-j step and moves to slot j + 1
+            A[nxt * nz:(nxt + 1) * nz, j * nz:(j + 1) * nz] = Aj
+            B[nxt * nz:(nxt + 1) * nz] = Bj
+            C[:, j * nz:(j + 1) * nz] = Cj / N
+            D += Dj / N
+        ss = control.ss(A, B, C, D, self.dt, inputs=list(self.inputs), outputs=list(self.outputs))
+        ss.periodic = self  # frequency_response() evaluates it from the lifted map, N times smaller
+        return ss
+
+    def frequency_response(self, frequency_hz) -> np.ndarray:
+        """Fundamental-harmonic FRF (n_f, n_out, n_in), from the lifted map (equal to the FRF of
+        :meth:`averaged`, at the cost of the period's state dimension, not N times it).
+
+        With ``z = exp(i w h)`` the steady state is ``z_n = z^n p_{n mod N}``, ``z p_{j+1} = A_j p_j + B_j``,
+        so ``p_0 = (z^N I - M)^-1 sum_j z^j M_{N<-j+1} B_j`` (``M`` the monodromy) and
+        ``H = mean_j (C_j p_j + D_j)`` with ``p_j`` expanded back onto ``p_0``: small per-phase matrices
+        and one resolvent of ``M`` per frequency (diagonalized, or on its Schur form when defective).
+        """
+        N = self.period
+        z = np.exp(1j * 2 * np.pi * np.atleast_1d(np.asarray(frequency_hz, dtype=float)) * self.dt)
+        nz = self.phases[0][0].shape[0]
+        # Phi[j] = A_{j-1} ... A_0 (Phi[0] = I); K_j = C_j Phi[j]; L[j][i] = C_j A_{j-1}..A_{i+1} B_i.
+        Phi = [np.eye(nz)]
+        for A, _, _, _ in self.phases:
+            Phi.append(A @ Phi[-1])
+        M = Phi[N]
+        tail = [None] * N  # tail[j] = A_{N-1} ... A_{j+1} B_j
+        acc = np.eye(nz)
+        for j in range(N - 1, -1, -1):
+            tail[j] = acc @ self.phases[j][1]
+            acc = acc @ self.phases[j][0]
+        K = [self.phases[j][2] @ Phi[j] for j in range(N)]
+        # d(z) = mean_j [D_j + sum_{i<j} z^-(j-i) C_j A_{j-1}..A_{i+1} B_i]
+        d = np.zeros((len(z), *self.phases[0][3].shape), dtype=complex)
+        for j in range(N):
+            d += self.phases[j][3]
+            prod = np.eye(nz)
+            for i in range(j - 1, -1, -1):
+                d += (z ** -(j - i))[:, None, None] * (self.phases[j][2] @ prod @ self.phases[i][1])
+                prod = prod @ self.phases[i][0]
+        d /= N
+        zs = [z ** -j for j in range(N)]
+        zb = [z ** j for j in range(N)]
+        # Balance first (M = S Mb S^-1, S diagonal): the rotor's states span many orders of magnitude and
+        # an unbalanced Schur form loses digits in the resolvent.
+        from scipy.linalg import matrix_balance
+
+        M, (scale, _) = matrix_balance(M, permute=False, separate=True)
+        K = [k * scale[None, :] for k in K]
+        tail = [t / scale[:, None] for t in tail]
+        lam, V = np.linalg.eig(M)
+        try:
+            Vinv = np.linalg.inv(V)
+            ok = np.linalg.cond(V) < 1e8
+        except np.linalg.LinAlgError:
+            ok = False
+        if ok:
+            cv = sum(zs[j][:, None, None] * (K[j] @ V)[None] for j in range(N)) / N
+            wb = sum(zb[j][:, None, None] * (Vinv @ tail[j])[None] for j in range(N))
+            g = 1.0 / (z[:, None] ** N - lam[None, :])
+            return cv @ (g[:, :, None] * wb) + d
+        from scipy.linalg import schur
+
+        T, U = schur(M.astype(complex), output="complex")
+        cv = sum(zs[j][:, None, None] * (K[j] @ U)[None] for j in range(N)) / N
+        rhs = sum(zb[j][:, None, None] * (U.conj().T @ tail[j])[None] for j in range(N))
+        w = z ** N
+        y = np.zeros_like(rhs)
+        for i in range(nz - 1, -1, -1):  # back substitution on (w I - T) y = rhs, all frequencies at once
+            r = rhs[:, i, :] + np.einsum("k,fkm->fm", T[i, i + 1:], y[:, i + 1:, :])
+            y[:, i, :] = r / (w - T[i, i])[:, None]
+        return cv @ y + d
+
+    def monodromy(self) -> np.ndarray:
+        """``A_{N-1} ... A_1 A_0``: the state map over one period ``N h`` from phase 0."""
+        M = np.eye(self.phases[0][0].shape[0])
+        for A, _, _, _ in self.phases:
+            M = A @ M
+        return M
+
+    def poles(self) -> np.ndarray:
+        """Closed-loop poles as macro-step eigenvalues: principal N-th roots of the monodromy's."""
+        mu = np.linalg.eigvals(self.monodromy())
+        if self.period == 1:
+            return mu
+        return np.abs(mu) ** (1.0 / self.period) * np.exp(1j * np.angle(mu) / self.period)
+
+    def simulate(self, U: np.ndarray) -> np.ndarray:
+        """Outputs ``(ns, n)`` for inputs ``U`` ``(ne, n)`` from rest, step 0 of phase 0."""
+        U = np.atleast_2d(np.asarray(U, dtype=float))
+        z = np.zeros(self.phases[0][0].shape[0])
+        out = np.empty((self.phases[0][2].shape[0], U.shape[1]))
+        for n in range(U.shape[1]):
+            A, B, C, D = self.phases[n % self.period]
+            out[:, n] = C @ z + D @ U[:, n]
+            z = A @ z + B @ U[:, n]
+        return out
 
 
 def interconnect_jacobi(
@@ -139,7 +311,8 @@ def interconnect_jacobi(
     system_outputs: dict[str, tuple[tuple[str, str], float]],
     step_size: float,
     ignore_offsets: bool = False,
-) -> control.StateSpace:
+    periodic: bool = False,
+) -> control.StateSpace | PeriodicSystem:
     """Assemble the closed loop as one discrete state space with the Jacobi master's delays.
 
     Parameters
@@ -153,20 +326,26 @@ def interconnect_jacobi(
         System output name -> ``((component, variable), factor)`` it reads.
     step_size : float
         Communication step ``h`` [s]; the result has ``dt = h``.
+    periodic : bool, optional
+        Return the :class:`PeriodicSystem` instead of its time-invariant average.
 
     Returns
     -------
-    control.StateSpace
-        Inputs named after ``system_inputs``, outputs after ``system_outputs``.
+    control.StateSpace or PeriodicSystem
+        Inputs named after ``system_inputs``, outputs after ``system_outputs``. With periodic components
+        the state space is :meth:`PeriodicSystem.averaged` (FRF = fundamental harmonic of the record).
     """
     b = _blocks(components, connections, system_inputs, system_outputs, ignore_offsets)
-    Az, Bz, Cz, P, E, Q = (b[k] for k in ("Az", "Bz", "Cz", "P", "E", "Q"))
+    P, E, Q = (b[k] for k in ("P", "E", "Q"))
     names_in, names_out = b["names_in"], b["names_out"]
-    A = Az + Bz @ P @ Cz
-    B = Bz @ E
-    C = Q @ Cz
+    phases = b["phases"]
     D = np.zeros((len(names_out), len(names_in)))
-    return control.ss(A, B, C, D, step_size, inputs=names_in, outputs=names_out)
+    out = []
+    for j, (Az, Bz, _) in enumerate(phases):
+        Cz_prev = phases[j - 1][2]  # outputs at t_n were produced by the step of phase j - 1
+        out.append((Az + Bz @ P @ Cz_prev, Bz @ E, Q @ Cz_prev, D))
+    psys = PeriodicSystem(tuple(out), step_size, tuple(names_in), tuple(names_out))
+    return psys if periodic else psys.averaged()
 
 
 def frequency_response(sys: control.StateSpace, frequency_hz: np.ndarray) -> np.ndarray:
@@ -175,6 +354,9 @@ def frequency_response(sys: control.StateSpace, frequency_hz: np.ndarray) -> np.
     Solves ``(z I - A) X = B`` once per frequency with ``z = exp(j 2 pi f dt)``: cheaper than forming the
     transfer function, and exact for the state space as built.
     """
+    periodic = getattr(sys, "periodic", None)
+    if isinstance(periodic, PeriodicSystem) and periodic.period > 1:
+        return periodic.frequency_response(frequency_hz)  # same values, without the N-fold realization
     A, B, C, D = (np.asarray(m) for m in (sys.A, sys.B, sys.C, sys.D))
     z = np.exp(1j * 2 * np.pi * np.asarray(frequency_hz, dtype=float) * sys.dt)
     return _frf_matrices(A, B, C, D, z)
@@ -189,9 +371,14 @@ def _frf_matrices(A, B, C, D, z) -> np.ndarray:
     repeated zero poles) it falls back to one batched LAPACK solve over all frequencies.
     """
     def direct(zz):
-        M = zz[:, None, None] * np.eye(A.shape[0]) - A
-        X = np.linalg.solve(M, np.broadcast_to(B.astype(complex), (len(zz), *B.shape)))
-        return C @ X + D
+        # in chunks of at most ~64 MB of (n, n) complex matrices
+        step = max(1, int(4e6 // max(A.shape[0] ** 2, 1)))
+        out = []
+        for k in range(0, len(zz), step):
+            M = zz[k:k + step, None, None] * np.eye(A.shape[0]) - A
+            X = np.linalg.solve(M, np.broadcast_to(B.astype(complex), (len(M), *B.shape)))
+            out.append(C @ X + D)
+        return np.concatenate(out) if out else np.zeros((0, *D.shape), complex)
 
     lam, V = np.linalg.eig(A)
     try:
@@ -229,7 +416,8 @@ def interconnect_gauss_seidel(
     system_outputs: dict[str, tuple[tuple[str, str], float]],
     step_size: float,
     ignore_offsets: bool = False,
-) -> control.StateSpace:
+    periodic: bool = False,
+) -> control.StateSpace | PeriodicSystem:
     """The closed loop as one discrete state space with the Gauss-Seidel master's timing.
 
     The master steps the components in ``order``; each sets its inputs just before its own step from the
@@ -237,26 +425,38 @@ def interconnect_gauss_seidel(
     ones), and system inputs of ``t_{k+1}``. Composing the components' read-after-step maps in that order
     gives ``z_{k+1} = F z_k + G e_{k+1}`` and ``s_k = Q Cz z_k``; with ``z^_k = z_k - G e_k`` that is the
     standard form ``(F, F G, Q Cz, Q Cz G)`` returned here. Same arguments as :func:`interconnect_jacobi`.
+    With periodic components each phase j has its own ``(F_j, G_j)`` and the standard form of phase j is
+    ``(F_j, F_j G_{j-1}, Q Cz_{j-1}, Q Cz_{j-1} G_{j-1})``.
     """
     b = _blocks(components, connections, system_inputs, system_outputs, ignore_offsets)
-    Az, Bz, Cz, P, E, Q, nz = (b[k] for k in ("Az", "Bz", "Cz", "P", "E", "Q", "nz"))
+    P, E, Q, nz = (b[k] for k in ("P", "E", "Q", "nz"))
     comp, x_off, w_off, y_off, u_off = (b[k] for k in ("comp", "x_off", "w_off", "y_off", "u_off"))
+    phases = b["phases"]
     ne = E.shape[1]
-    # Linear maps of (z_k, e_{k+1}) -> quantities, as matrices with nz + ne columns.
-    Y = np.hstack([Cz, np.zeros((Cz.shape[0], ne))])
-    Znew = np.hstack([np.eye(nz), np.zeros((nz, ne))])
-    for name in order:
-        c = comp[name]
-        nx, nu, ny = c.A.shape[0], len(c.inputs), len(c.outputs)
-        xs = slice(x_off[name], x_off[name] + nx)
-        us = slice(u_off[name], u_off[name] + nu)
-        ys = slice(y_off[name], y_off[name] + ny)
-        U = P[us] @ Y + np.hstack([np.zeros((nu, nz)), E[us]])
-        X = c.A @ Znew[xs] + c.B @ U
-        Znew[xs] = X
-        Y[ys] = c.C @ X + c.D @ U
-        if name in w_off:
-            Znew[w_off[name]:w_off[name] + nu] = U
-    F, G = Znew[:, :nz], Znew[:, nz:]
-    C = Q @ Cz
-    return control.ss(F, F @ G, C, C @ G, step_size, inputs=b["names_in"], outputs=b["names_out"])
+    FG = []
+    for j in range(len(phases)):
+        Cz_prev = phases[j - 1][2]
+        # Linear maps of (z_n, e_{n+1}) -> quantities, as matrices with nz + ne columns.
+        Y = np.hstack([Cz_prev, np.zeros((Cz_prev.shape[0], ne))])
+        Znew = np.hstack([np.eye(nz), np.zeros((nz, ne))])
+        for name in order:
+            c = comp[name]
+            A, B, Cc, Dc = c.phase(j)
+            nx, nu, ny = c.A.shape[0], len(c.inputs), len(c.outputs)
+            xs = slice(x_off[name], x_off[name] + nx)
+            us = slice(u_off[name], u_off[name] + nu)
+            ys = slice(y_off[name], y_off[name] + ny)
+            U = P[us] @ Y + np.hstack([np.zeros((nu, nz)), E[us]])
+            X = A @ Znew[xs] + B @ U
+            Znew[xs] = X
+            Y[ys] = Cc @ X + Dc @ U
+            if name in w_off:
+                Znew[w_off[name]:w_off[name] + nu] = U
+        FG.append((Znew[:, :nz], Znew[:, nz:]))
+    out = []
+    for j, (F, _) in enumerate(FG):
+        G_prev = FG[j - 1][1]
+        C = Q @ phases[j - 1][2]
+        out.append((F, F @ G_prev, C, C @ G_prev))
+    psys = PeriodicSystem(tuple(out), step_size, tuple(b["names_in"]), tuple(b["names_out"]))
+    return psys if periodic else psys.averaged()

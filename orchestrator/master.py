@@ -25,13 +25,17 @@ Hot loop: one float64 signal vector holds every system input and every component
 or recorded. Each component has preallocated value-reference arrays and buffers per type
 (:class:`orchestrator.fmu.Port`); inputs are gathered from the signal vector with ``numpy.take`` into the
 ctypes buffer and passed in one fmi2SetReal call, outputs come back in one fmi2GetReal call. NaN/Inf is
-checked once per macro step on the whole vector.
+checked once per macro step on the whole vector. When every FMU is called through ctypes (in this process),
+:meth:`Master.step` and :meth:`Master.run` run the same calls and arithmetic in the compiled stepping kernel
+(:mod:`orchestrator.kernel`), bit for bit; ``Master(kernel=False)`` or ``ROTORCOSIM_KERNEL=0`` keeps Python.
 """
 
 from __future__ import annotations
 
 import ctypes
+import functools
 import math
+import os
 import time as _time
 from dataclasses import dataclass
 from pathlib import Path
@@ -43,6 +47,7 @@ from fmus.errors import DefinitionError, RotorcosimError
 from fmus.rotor._threads import single_thread_blas
 from orchestrator.errors import FmuDiscard, FmuStepError, SspError, WiringError
 from orchestrator.fmu import FmuDescription, FmuInstance, Port, read_description, start_values
+from orchestrator.kernel import compile_plan
 from orchestrator.results import CoSimResult, CsvWriter
 from orchestrator.ssp import SystemStructure, read_ssp
 
@@ -64,8 +69,12 @@ _KIND_TO_CAUSALITY = {
     "parameter": "parameter",
     "calculatedParameter": "calculatedParameter",
 }
-#: Rows buffered between two flushes of the result file.
-FLUSH_ROWS = 1000
+#: Wall time between two flushes of the result file [s] (and always at the end of a run).
+FLUSH_SECONDS = 0.5
+#: Most macro steps one run may have (a larger count is refused before anything is allocated).
+MAX_STEPS = 100_000_000
+#: Largest in-memory result (rows x recorded variables x 8 bytes) of :func:`simulate` [bytes].
+MAX_RESULT_BYTES = 2 * 1024**3
 #: Ports up to this size are copied element-wise in the hot loop, larger ones with numpy.
 SMALL_PORT = 8
 
@@ -321,11 +330,36 @@ def _algebraic_loop(system: System) -> list[str] | None:
     return None
 
 
+def is_sampled(system: System, name: str) -> bool:
+    """Whether component ``name`` is a sampled-data component: its FMU's modelDescription carries the
+    VendorAnnotation ``<Tool name="org.rotorcosim"><SampledData/></Tool>`` (the project's controller) or the
+    SSD declares it (``<rc:Step sampled="true"/>`` on the component, for third-party FMUs)."""
+    comp = system.structure.component(name)
+    if getattr(comp, "sampled", False):
+        return True
+    return _vendor_sampled(system.descriptions[name].unzip_dir / "modelDescription.xml")
+
+
+@functools.lru_cache(maxsize=256)
+def _vendor_sampled(xml: Path) -> bool:
+    from orchestrator.safety import parse_xml
+
+    try:
+        root = parse_xml(xml).getroot()
+    except Exception:  # noqa: BLE001 - read_description already parsed it; an unreadable one is not sampled
+        return False
+    return any(tool.get("name") == "org.rotorcosim" and tool.find("SampledData") is not None
+               for tool in root.iterfind("VendorAnnotations/Tool"))
+
+
 def execution_order(system: System, *, strict: bool = True) -> tuple[str, ...]:
     """Gauss-Seidel execution order of the components.
 
-    Upstream components come first; a feedback loop is cut at a connection whose destination has no direct
-    feedthrough (ties broken by SSD order).
+    An explicit order declared in the SSD (``<rc:Step order="a b c"/>`` on the DefaultExperiment) is used
+    as given. Otherwise sampled-data components (:func:`is_sampled`) come first, in SSD order: they sample
+    their inputs at the start of the step, whatever their sources do in it (docs/master.md, sampled-data
+    convention). Then upstream components come first; a feedback loop is cut at a connection whose
+    destination has no direct feedthrough (ties broken by SSD order).
 
     Parameters
     ----------
@@ -337,11 +371,15 @@ def execution_order(system: System, *, strict: bool = True) -> tuple[str, ...]:
     WiringError
         An algebraic loop (names the variables on it) or a component-level loop of direct feedthrough.
     """
-    comps = list(system.components)
+    declared = getattr(system.structure, "order", None)
+    if declared:
+        return tuple(declared)
+    first = [c for c in system.components if is_sampled(system, c)]
+    comps = [c for c in system.components if c not in first]
     loop = _algebraic_loop(system)
     if loop:
         if not strict:
-            return tuple(comps)
+            return tuple(first + comps)
         raise WiringError(
             f"{system.structure.file}: algebraic loop through direct feedthrough: "
             f"{' -> '.join(loop)}; Gauss-Seidel cannot order it (break it with a component "
@@ -366,7 +404,7 @@ def execution_order(system: System, *, strict: bool = True) -> tuple[str, ...]:
             ready = [c for c in source if not any(edges.get((p, c)) for p in preds[c])]
             if not ready:
                 if not strict:
-                    return tuple(comps)
+                    return tuple(first + comps)
                 raise WiringError(
                     f"{system.structure.file}: components {sorted(source, key=index.get)} form a loop in "
                     "which every connection feeds an input with direct feedthrough; Gauss-Seidel cannot "
@@ -375,7 +413,7 @@ def execution_order(system: System, *, strict: bool = True) -> tuple[str, ...]:
         pick = min(ready, key=index.get)
         placed.append(pick)
         remaining.discard(pick)
-    return tuple(placed)
+    return tuple(first + placed)
 
 
 def _reachability(nodes, edges) -> dict:
@@ -417,6 +455,11 @@ class Master:
         System output connectors returned by :meth:`system_outputs` and :meth:`run` (default: all).
     record : sequence of str, optional
         Extra variables (``"component.variable"`` or system connector names) for :meth:`sample`.
+    kernel : bool, optional
+        Run :meth:`step` and :meth:`run` in the compiled stepping kernel (:mod:`orchestrator.kernel`: the
+        same calls and arithmetic in C, results equal bit for bit). Default None: used when every FMU is
+        called through ctypes (in-process) and ``ROTORCOSIM_KERNEL`` is not ``0``; False: the Python
+        path; True: required (FmuStepError at :meth:`initialize` if it cannot be used).
 
     Examples
     --------
@@ -426,7 +469,8 @@ class Master:
     """
 
     def __init__(
-        self, system: System, *, step_size: float, algorithm: str = "jacobi", outputs=None, record=None
+        self, system: System, *, step_size: float, algorithm: str = "jacobi", outputs=None, record=None,
+        kernel: bool | None = None,
     ):
         algorithm = algorithm.replace("-", "_")
         if algorithm not in ALGORITHMS:
@@ -476,6 +520,17 @@ class Master:
         self._n = 0
         self._t0 = 0.0
         self._initialized = False
+        # Compiled stepping kernel (orchestrator/kernel): None = automatic, set up at each initialize.
+        self._kernel_option, self._kernel = kernel, None
+        # Breadcrumb [rows ready, call code, t of the step, spare]: written before each fmi2 call batch so
+        # that a process watching this one (orchestrator.isolation) can name the component and call that
+        # crashed or hung. Call code 3 i + {0 fmi2Set*, 1 fmi2DoStep, 2 fmi2Get*}, i in _plan_list order.
+        self.crumb = (ctypes.c_double * 4)(-1.0, -1.0, float("nan"), 0.0)
+        from orchestrator.isolation import process_crumb
+
+        self._process_crumb = process_crumb()  # a guarded sweep point in a worker: its file-backed crumb
+        if self._process_crumb is not None:
+            self.crumb = self._process_crumb.values
 
     # ---------------------------------------------------------------------------------------- set-up
     def _source_slot(self, dotted: str) -> int:
@@ -559,6 +614,8 @@ class Master:
         already available (in execution order) and, after fmi2ExitInitializationMode, once more.
         """
         self._t0, self._n = float(start_time), 0
+        if self._process_crumb is not None:
+            self._process_crumb.set_order(self.order)
         for plan in self._plan_list:
             plan.inst.setup(self._t0, stop_time=stop_time)
         self._compile()
@@ -616,6 +673,7 @@ class Master:
             compiled.append((i, plan.k, inst, inst.handle, inst.do_step, tuple(ins), tuple(outs)))
         self._compiled = compiled
         self._cschedule = [[compiled[i] for i, _ in active] for active in self._schedule]
+        self._kernel = compile_plan(self, self._kernel_option)
 
     def _push(self, entry, t) -> None:
         csig, sig = self._csig, self.signals
@@ -674,16 +732,22 @@ class Master:
         FmuDiscard
             A component discarded the step; the master stays at t_n.
         """
+        if self._kernel is not None:  # the same calls and arithmetic, in C
+            return self._kernel.step(self, inputs)
         n, h = self._n, self.step_size
         t = self._t0 + n * h
         acc, clock, push, pull = self._acc, _time.perf_counter, self._push, self._pull
         active = self._cschedule[n % self._period]
+        crumb = self.crumb
+        crumb[2] = t
         if self.algorithm == "jacobi":
             for entry in active:
+                crumb[1] = 3 * entry[0]
                 push(entry, t)
             if inputs is not None:
                 self.signals[: self._n_inputs] = inputs
             for entry in active:
+                crumb[1] = 3 * entry[0] + 1
                 t1 = clock()
                 status = entry[4](entry[3], t, entry[1] * h, 1)
                 acc[entry[0]] += clock() - t1
@@ -691,17 +755,22 @@ class Master:
                     entry[2].check(status, "fmi2DoStep", t)
             t_end = t + h
             for entry in active:
+                crumb[1] = 3 * entry[0] + 2
                 pull(entry, t_end)
         else:
             if inputs is not None:
                 self.signals[: self._n_inputs] = inputs
             for entry in active:
+                i3 = 3 * entry[0]
+                crumb[1] = i3
                 push(entry, t)
+                crumb[1] = i3 + 1
                 t1 = clock()
                 status = entry[4](entry[3], t, entry[1] * h, 1)
                 acc[entry[0]] += clock() - t1
                 if status:
                     entry[2].check(status, "fmi2DoStep", t)
+                crumb[1] = i3 + 2
                 pull(entry, t + h)
         if not math.isfinite(np.add.reduce(self.signals)):
             self._check_finite(t + h, f" (after the step from t={t:.9g} s)")
@@ -764,11 +833,40 @@ class Master:
             self.set_system_inputs(inputs[0])
         gather, probe = self._gather, self._out_probe
         gather(probe, out[0])
+        if self._kernel is not None:
+            self._kernel.run(self, n_steps, None if inputs is None else np.ascontiguousarray(inputs), out, probe)
+            return out
         step = self.step
         for i in range(1, n_steps + 1):
             step(None if inputs is None else inputs[i])
             gather(probe, out[i])
         return out
+
+    def advance(self, n_steps: int, *, inputs=None, record=None) -> None:
+        """Run ``n_steps`` macro steps, writing the ``record`` variables after each step into ``record``.
+
+        The same as ``step(inputs[j]); sample(record[j])`` for j = 0 .. n_steps - 1, in one call (the compiled
+        kernel runs the whole stretch without returning to Python).
+
+        Parameters
+        ----------
+        inputs : ndarray, shape (n_steps, n_inputs), optional
+            Row j: the system inputs at t_{n+j+1} (default: hold the current ones).
+        record : ndarray, shape (n_steps, n_record), float64, C order, optional
+            Filled with the values of :attr:`record_names` after each step.
+        """
+        if inputs is not None:
+            inputs = np.ascontiguousarray(inputs, dtype=float).reshape(n_steps, self._n_inputs)
+        if record is not None and (record.dtype != np.float64 or not record.flags.c_contiguous
+                                   or record.shape != (n_steps, len(self.record_names))):
+            raise ValueError(f"record must be a C-ordered float64 array of shape {(n_steps, len(self.record_names))}")
+        if self._kernel is not None:
+            self._kernel.advance(self, n_steps, inputs, record, self._rec_probe)
+            return
+        for j in range(n_steps):
+            self.step(None if inputs is None else inputs[j])
+            if record is not None:
+                self.sample(record[j])
 
     def timing(self) -> dict[str, float]:
         """Wall time spent in fmi2DoStep per component since construction [s]."""
@@ -809,8 +907,27 @@ class Master:
 
 # ------------------------------------------------------------------------------------------ simulate
 def n_steps_for(start_time: float, stop_time: float, step_size: float) -> int:
-    """Number of macro steps from start to stop; DefinitionError unless it is an integer (to 1e-9)."""
+    """Number of macro steps from start to stop.
+
+    Raises
+    ------
+    DefinitionError
+        A time that is not a finite number, a step that is not positive, a span that is not a positive
+        whole number of steps (to 1e-9), or more than :data:`MAX_STEPS` steps; the error names the field.
+    """
+    for field_name, value in (("start_time", start_time), ("stop_time", stop_time), ("step_size", step_size)):
+        if not isinstance(value, (int, float, np.floating, np.integer)) or not math.isfinite(value):
+            raise DefinitionError(None, field_name, f"must be a finite number of seconds, not {value!r}")
+    if step_size <= 0:
+        raise DefinitionError(None, "step_size", f"must be positive, not {step_size!r}")
     span = (stop_time - start_time) / step_size
+    if not math.isfinite(span) or span > MAX_STEPS:
+        raise DefinitionError(
+            None,
+            "stop_time",
+            f"({stop_time} - {start_time}) / {step_size} is {span:.3g} steps; the limit is {MAX_STEPS:.0e} "
+            "(a larger step or a shorter run)",
+        )
     n = round(span)
     if n < 1 or abs(span - n) > 1e-9 * max(1.0, abs(span)):
         raise DefinitionError(
@@ -838,6 +955,16 @@ def _input_matrix(system: System, inputs, time: np.ndarray) -> np.ndarray:
                 f"inputs[{name!r}]",
                 f"expected {len(time)} values (n_steps + 1), got shape {column.shape}",
             )
+        type_ = system.structure.connector(name).type or "Real"
+        if type_ in ("Integer", "Boolean"):
+            # The signal vector is float64; an Integer/Boolean input must hold whole (0/1) values.
+            if type_ == "Boolean":
+                ok = np.isin(column, (0.0, 1.0))
+            else:
+                ok = np.isfinite(column) & (column == np.round(column))
+            if not np.all(ok):
+                bad = column[~ok][0]
+                raise DefinitionError(None, f"inputs[{name!r}]", f"{type_} system input given {float(bad)!r}")
         u[:, system.inputs.index(name)] = column
     return u
 
@@ -853,6 +980,9 @@ def simulate(
     record=None,
     result_file=None,
     progress: bool = False,
+    handle_signals: bool = False,
+    buffer=None,
+    crumb=None,
 ) -> CoSimResult:
     """Run one co-simulation from ``start_time`` to ``stop_time``.
 
@@ -860,7 +990,7 @@ def simulate(
     ----------
     system : System
     stop_time, step_size, start_time : float
-        [s]; (stop - start) must be a whole number of steps.
+        [s]; (stop - start) must be a whole number of steps (at most :data:`MAX_STEPS`).
     algorithm : {"jacobi", "gauss_seidel"}
     inputs : dict, optional
         System input name -> callable ``f(t) -> array`` (t shape (n_steps + 1,)) or array of that length;
@@ -868,68 +998,130 @@ def simulate(
     record : sequence of str, optional
         Variables to record (default: all system outputs).
     result_file : path-like, optional
-        CSV written while running (flushed every :data:`FLUSH_ROWS` rows): after an error it holds the
-        rows up to the last completed communication point, and the error message says so.
+        CSV written while running: whole rows, flushed every :data:`FLUSH_SECONDS` of wall time and at the
+        end, with the side-car status ``<result_file>.json`` (:func:`orchestrator.results.write_status`:
+        ``complete`` false until the run reached its stop time). After an error it holds the rows up to the
+        last completed communication point, and the error message says so.
     progress : bool, optional
         Show a tqdm progress bar.
+    handle_signals : bool, optional
+        End the run cleanly on SIGINT/SIGTERM (:class:`orchestrator.interrupts.RunInterrupted`, exit code
+        130/143); for command-line use, where this process owns the signals.
+    buffer : ndarray, shape (n_steps + 1, n_record), optional
+        Write the rows here instead of a new array (shared memory of :mod:`orchestrator.isolation`).
+    crumb : ctypes double array of 4, optional
+        Breadcrumb to use instead of the master's own (see :attr:`Master.crumb`); ``crumb[0]`` is the index
+        of the last row written.
 
     Returns
     -------
     CoSimResult
         ``stopped_early`` is set (and the rows end at the last completed point) if an FMU discarded a step.
+
+    Raises
+    ------
+    RunInterrupted
+        With ``handle_signals``, after SIGINT/SIGTERM (the message says where the partial results are).
     """
+    from orchestrator.interrupts import RunInterrupted, interruptible
+    from orchestrator.results import write_status
+
     n_steps = n_steps_for(start_time, stop_time, step_size)
     time = start_time + np.arange(n_steps + 1) * step_size
     u = _input_matrix(system, inputs, time)
     stopped = None
+    clock = _time.perf_counter
     with Master(system, step_size=step_size, algorithm=algorithm, record=record) as master:
         names = master.record_names
-        rows = np.zeros((n_steps + 1, len(names)))
-        writer = CsvWriter(result_file, names) if result_file is not None else None
+        if (n_steps + 1) * max(len(names), 1) * 8 > MAX_RESULT_BYTES:
+            raise DefinitionError(
+                None,
+                "record",
+                f"{n_steps + 1} rows x {len(names)} variables exceed the in-memory limit of "
+                f"{MAX_RESULT_BYTES / 1024**3:g} GiB: record fewer variables or run a shorter span",
+            )
+        rows = np.zeros((n_steps + 1, len(names))) if buffer is None else buffer
+        if crumb is not None:
+            master.crumb = crumb
+        crumb = master.crumb
+        meta = {"start_time_s": start_time, "stop_time_s": stop_time, "step_size_s": step_size,
+                "system": str(system.structure.file)}
+        writer = None
+        if result_file is not None:
+            writer = CsvWriter(result_file, names)
+            write_status(result_file, complete=False, reason="running", rows=0, **meta)
         bar = None
         if progress:
             from tqdm import tqdm
 
             bar = tqdm(total=n_steps, unit="step", mininterval=0.5)
-        flushed = 0
-        wall0 = _time.perf_counter()
+        flushed = 0  # rows [0, flushed) are in the file
+        ready = 0  # rows [0, ready) are complete
+        wall0 = clock()
         # The FMUs' small dense mat-vecs run in this process: BLAS threads only synchronize (the environment
         # limit of orchestrator/__init__.py is too late when numpy was imported first; 17x slower on 2 cores).
         blas = single_thread_blas()
         blas.__enter__()
-        try:
-            master.set_system_inputs(u[0])
-            master.initialize(start_time, stop_time=stop_time)
-            master.sample(rows[0])
-            step, sample = master.step, master.sample
-            for n in range(1, n_steps + 1):
-                step(u[n])
-                sample(rows[n])
-                if writer is not None and n - flushed >= FLUSH_ROWS:
-                    writer.write(time[flushed : n + 1], rows[flushed : n + 1])
-                    flushed = n + 1
-                if bar is not None and n % 1000 == 0:
-                    bar.update(1000)
-        except FmuDiscard as exc:
-            stopped = f"{exc}; stopped at t={master.time:.9g} s"
-        except (FmuStepError, RotorcosimError) as exc:
-            if writer is not None:
-                done = master.n + 1 if master._initialized else 0
-                writer.write(time[flushed:done], rows[flushed:done])
-                writer.close()
-                where = (f"results up to t={time[done - 1]:.9g} s are in {writer.path}" if done
-                         else f"no results were written to {writer.path}")
-                raise type(exc)(f"{exc}; {where}") from exc
-            raise
-        finally:
-            blas.__exit__(None, None, None)
-            if bar is not None:
-                bar.close()
-        wall = _time.perf_counter() - wall0
+        with interruptible(handle_signals) as guard:
+
+            def flush():
+                nonlocal flushed
+                guard.critical = True  # a signal now waits for the rows to be whole
+                writer.write(time[flushed:ready], rows[flushed:ready])
+                flushed = ready
+                guard.critical = False
+
+            try:
+                master.set_system_inputs(u[0])
+                master.initialize(start_time, stop_time=stop_time)
+                master.sample(rows[0])
+                ready = 1
+                crumb[0] = 0.0
+                step, sample = master.step, master.sample
+                next_flush = clock() + FLUSH_SECONDS
+                for n in range(1, n_steps + 1):
+                    step(u[n])
+                    sample(rows[n])
+                    ready = n + 1
+                    crumb[0] = n
+                    if writer is not None and clock() >= next_flush:
+                        flush()
+                        guard.check()
+                        next_flush = clock() + FLUSH_SECONDS
+                    if bar is not None and n % 1000 == 0:
+                        bar.update(1000)
+                if guard.signum is not None:
+                    raise RunInterrupted(guard.signum)
+            except FmuDiscard as exc:
+                stopped = f"{exc}; stopped at t={master.time:.9g} s"
+            except BaseException as exc:
+                if guard.signum is not None and not isinstance(exc, RunInterrupted):
+                    # The signal arrived inside an FMU (pythonfmu turns the exception into fmi2Error).
+                    exc = RunInterrupted(guard.signum)
+                elif isinstance(exc, KeyboardInterrupt):
+                    exc = RunInterrupted(2)
+                if writer is not None:
+                    flush()
+                    writer.close()
+                    last = float(time[ready - 1]) if ready else None
+                    write_status(result_file, complete=False, reason=str(exc), rows=ready, last_time_s=last,
+                                 **meta)
+                    where = (f"results up to t={last:.9g} s are in {writer.path} (marked incomplete)" if ready
+                             else f"no results were written to {writer.path}")
+                    exc.args = (f"{exc}; {where}",)
+                raise exc
+            finally:
+                blas.__exit__(None, None, None)
+                if bar is not None:
+                    bar.close()
+        wall = clock() - wall0
         done = master.n + 1
         if writer is not None:
-            writer.write(time[flushed:done], rows[flushed:done])
+            ready = done
+            flush()
             writer.close()
+            write_status(result_file, complete=stopped is None, reason=stopped, rows=done,
+                         last_time_s=float(time[done - 1]), **meta)
         timing = master.timing()
     return CoSimResult(
         time=time[:done],
@@ -969,8 +1161,31 @@ class SystemSimulator:
     overrides: tuple = ()
     algorithm: str = "jacobi"
 
+    def __post_init__(self):
+        # Absolute paths: a task may run in a process whose working directory is not the client's.
+        object.__setattr__(self, "path", os.path.abspath(self.path))
+        if self.parameter_set is not None and os.path.exists(self.parameter_set):
+            object.__setattr__(self, "parameter_set", os.path.abspath(self.parameter_set))
+
+    def bundles(self) -> tuple:
+        """The folders a worker needs (the system's folder, a parameter set's), see :mod:`orchestrator.bundle`."""
+        from orchestrator.bundle import FolderBundle
+
+        folder = self.path if os.path.isdir(self.path) else os.path.dirname(self.path)
+        folders = [folder]
+        if self.parameter_set is not None and os.path.isabs(self.parameter_set):
+            extra = os.path.dirname(self.parameter_set)
+            if not (extra == folder or extra.startswith(folder.rstrip(os.sep) + os.sep)):
+                folders.append(extra)
+        return tuple(FolderBundle.from_folder(f) for f in folders)
+
     def _system(self) -> System:
-        return load_system(self.path, parameter_set=self.parameter_set, overrides=dict(self.overrides))
+        from orchestrator.bundle import resolve
+
+        pset = self.parameter_set
+        if pset is not None and os.path.isabs(pset):
+            pset = resolve(pset)
+        return load_system(resolve(self.path), parameter_set=pset, overrides=dict(self.overrides))
 
     @property
     def inputs(self) -> tuple[str, ...]:
@@ -979,14 +1194,35 @@ class SystemSimulator:
             return system.inputs
 
     @property
+    def step_size(self) -> float | None:
+        """The communication step the system declares [s] (None if it declares none)."""
+        with self._system() as system:
+            return system.structure.step_size
+
+    def linear_loop(self, step_size: float):
+        """The analytic model of this co-simulation at ``step_size`` (``control.StateSpace``, discrete).
+
+        Raises
+        ------
+        RotorcosimError
+            A component has no linear model.
+        """
+        from orchestrator.linear_providers import loop_from_system
+
+        with self._system() as system:
+            return loop_from_system(system, step_size=step_size, algorithm=self.algorithm).state_space()
+
+    @property
     def outputs(self) -> tuple[str, ...]:
         """System output connector names."""
         with self._system() as system:
             return system.outputs
 
     def __call__(self, inputs, *, step_size: float, n_steps: int, outputs) -> dict[str, np.ndarray]:
+        from orchestrator.bundle import resolve
+
         key = (
-            self.path,
+            resolve(self.path),  # on a worker: the unpacked copy, so a changed system is a new key
             self.parameter_set,
             self.overrides,
             self.algorithm,

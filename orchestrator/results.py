@@ -1,18 +1,27 @@
 """Co-simulation results: a frozen record of time series plus an incremental CSV writer.
 
-CSV layout (DATA_FORMATS.md time series): header ``time_s,<name>,...``, one row per communication point,
+CSV layout (docs/data-formats.md, time series): header ``time_s,<name>,...``, one row per communication point,
 values written with ``repr`` precision (17 significant digits) so a CSV round trip is exact.
+
+Durability: a run's CSV only ever holds whole rows of finished communication points (rows are appended in
+blocks and flushed to the operating system), and a side-car file ``<result>.json`` (e.g. ``run.csv.json``)
+says whether the rows are the whole run. It is written before the first row with ``complete: false``, so a
+run killed at any moment (even by SIGKILL) leaves a CSV that parses and a marker that says it is partial;
+it is rewritten atomically (write + rename) when the run ends, with the reason if incomplete.
 """
 
 from __future__ import annotations
 
+import json
+import os
+import time as _time
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import MappingProxyType
 
 import numpy as np
 
-__all__ = ["CoSimResult", "CsvWriter", "read_csv"]
+__all__ = ["CoSimResult", "CsvWriter", "read_csv", "status_path", "write_status", "read_status"]
 
 
 @dataclass(frozen=True)
@@ -73,6 +82,7 @@ class CsvWriter:
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self._fh = open(self.path, "w", encoding="utf-8", newline="\n")
         self._fh.write(",".join(["time_s", *names]) + "\n")
+        self._fh.flush()  # a run that dies before its first rows still leaves a CSV that parses
         self.rows = 0
 
     def write(self, time: np.ndarray, values: np.ndarray) -> None:
@@ -102,3 +112,33 @@ def read_csv(path: str | Path) -> CoSimResult:
         header = fh.readline().strip().split(",")
     data = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
     return CoSimResult(time=data[:, 0], names=tuple(header[1:]), values=data[:, 1:], result_file=path)
+
+
+def status_path(result_file: str | Path) -> Path:
+    """The side-car status file of a result file: ``run.csv`` -> ``run.csv.json``."""
+    result_file = Path(result_file)
+    return result_file.with_name(result_file.name + ".json")
+
+
+def write_status(result_file: str | Path, **fields) -> Path:
+    """Write the side-car status of ``result_file`` atomically; return its path.
+
+    Parameters
+    ----------
+    result_file : path-like
+        The CSV the status describes.
+    **fields
+        JSON-serializable entries; conventionally ``complete`` (bool), ``reason`` (str or None),
+        ``rows`` (int), ``last_time_s`` and ``stop_time_s`` [s].
+    """
+    path = status_path(result_file)
+    record = {"result_file": Path(result_file).name, **fields, "written_unix_s": round(_time.time(), 3)}
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    tmp.write_text(json.dumps(record, indent=1) + "\n", encoding="utf-8")
+    os.replace(tmp, path)
+    return path
+
+
+def read_status(result_file: str | Path) -> dict:
+    """The side-car status of ``result_file`` as a dict (see :func:`write_status`)."""
+    return json.loads(status_path(result_file).read_text(encoding="utf-8"))

@@ -2,8 +2,8 @@
 
 SSP and FMU files are zip archives that users download and exchange, so they are treated as untrusted:
 
-* zip members with an absolute path, a drive letter, a ``..`` component, a symbolic-link mode or an
-  implausible uncompressed size are refused before anything is written;
+* zip members with an absolute path, a drive letter, a ``..`` component, a symbolic-link mode, an
+  implausible uncompressed size or an implausible number of members are refused before anything is written;
 * XML is parsed with entity expansion, DTD loading and network access off, and a document that declares a
   DOCTYPE with entities (the "billion laughs" family) is refused rather than parsed.
 """
@@ -18,13 +18,21 @@ from lxml import etree
 
 from orchestrator.errors import SspError
 
-__all__ = ["MAX_ARCHIVE_BYTES", "check_zip_members", "safe_extract", "parse_xml"]
+__all__ = ["MAX_ARCHIVE_BYTES", "MAX_ARCHIVE_MEMBERS", "check_zip_members", "safe_extract", "parse_xml"]
 
 #: Largest total uncompressed size accepted for one archive [bytes]; guards against zip bombs.
 MAX_ARCHIVE_BYTES = 4 * 1024**3
+#: Most members accepted in one archive; guards against archives that exhaust inodes (or time).
+MAX_ARCHIVE_MEMBERS = 50_000
 
 
-def check_zip_members(archive: zipfile.ZipFile, name: str, *, max_bytes: int = MAX_ARCHIVE_BYTES) -> None:
+def check_zip_members(
+    archive: zipfile.ZipFile,
+    name: str,
+    *,
+    max_bytes: int = MAX_ARCHIVE_BYTES,
+    max_members: int = MAX_ARCHIVE_MEMBERS,
+) -> None:
     """Refuse an archive whose members could escape the extraction directory.
 
     Parameters
@@ -35,6 +43,8 @@ def check_zip_members(archive: zipfile.ZipFile, name: str, *, max_bytes: int = M
         The archive's file name, used in error messages.
     max_bytes : int, optional
         Upper bound of the summed uncompressed member sizes [bytes].
+    max_members : int, optional
+        Upper bound of the number of members.
 
     Raises
     ------
@@ -42,7 +52,13 @@ def check_zip_members(archive: zipfile.ZipFile, name: str, *, max_bytes: int = M
         Naming the archive and the offending member.
     """
     total = 0
-    for info in archive.infolist():
+    members = archive.infolist()
+    if len(members) > max_members:
+        raise SspError(
+            f"{name}: archive has {len(members)} members, more than the limit of {max_members}; "
+            "refusing to extract"
+        )
+    for info in members:
         member = info.filename
         posix = PurePosixPath(member.replace("\\", "/"))
         if posix.is_absolute() or (posix.parts and posix.parts[0].endswith(":")) or member.startswith("/"):

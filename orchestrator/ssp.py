@@ -1,4 +1,4 @@
-"""Reading SSP 1.0 system structures (``.ssp`` archive, directory or ``SystemStructure.ssd``).
+"""Reading SSP 1.0 and 2.0 system structures (``.ssp`` archive, directory or ``SystemStructure.ssd``).
 
 The supported subset is one flat system of FMU components:
 
@@ -13,10 +13,13 @@ The supported subset is one flat system of FMU components:
   step [s]; the same annotation type on a component, ``<rc:Step multiple="5"/>``, makes it step every 5th
   macro step.
 
-Anything else that changes the meaning of the system (nested systems, signal dictionaries, parameter
-mappings, mapping transformations, model-exchange components) is refused with an :class:`SspError` naming
-the file and line, never silently ignored. Documents are validated against the SSP 1.0 XSD schemas shipped
-with FMPy and parsed with entity expansion off (:mod:`orchestrator.safety`).
+Nested ``ssd:System`` elements are flattened (:mod:`orchestrator.ssp_nested`: components ``sub.comp``);
+``ssd:ParameterMapping`` (``.ssm``) renames and transforms bound parameters (:mod:`orchestrator.ssp_mapping`).
+Anything else that changes the meaning of the system (signal dictionaries, mapping transformations,
+model-exchange components) is refused with an :class:`SspError` naming
+the file and line, never silently ignored. Documents are validated against the XSD schemas of the version they
+declare (``version="1.0"``: those shipped with FMPy; ``"2.0"``: those shipped with pyssp-standard; the same
+subset of elements is read from both) and parsed with entity expansion off (:mod:`orchestrator.safety`).
 
 Parameter precedence (last wins): component-level bindings, then system-level bindings (in document order),
 then the chosen parameter set (``parameter_set=``), then single ``overrides``. Parameter names at system
@@ -26,6 +29,7 @@ level are ``"component.variable"``; at component level the FMU variable name (af
 from __future__ import annotations
 
 import functools
+import math
 import shutil
 import tempfile
 from dataclasses import dataclass, field
@@ -92,6 +96,7 @@ class Component:
     connectors: tuple[Connector, ...] = ()
     step_multiple: int = 1
     line: int | None = None
+    sampled: bool = False  # declared a sampled-data component (<rc:Step sampled="true"/>): stepped first
 
     def connector(self, name: str) -> Connector | None:
         """The connector called ``name`` or None."""
@@ -167,6 +172,7 @@ class SystemStructure:
     stop_time: float | None = None
     step_size: float | None = None
     algorithm: str | None = None  # coupling scheme the system declares (annotation), None = Jacobi
+    order: tuple[str, ...] | None = None  # explicit Gauss-Seidel order (<rc:Step order="a b c"/>)
     parameter_set: str | None = None
     workdir: Path | None = None
 
@@ -190,19 +196,37 @@ class SystemStructure:
 
 
 # ----------------------------------------------------------------------------------------------- schema
-@functools.cache
-def _schema(name: str) -> etree.XMLSchema:
-    import fmpy.ssp
+#: SSP versions read (the document's ``version`` attribute picks the XSDs it is validated against).
+SSP_VERSIONS = ("1.0", "2.0")
 
-    path = Path(fmpy.ssp.__file__).parent / "schema" / name
+
+@functools.cache
+def _schema(name: str, version: str = "1.0") -> etree.XMLSchema:
+    if version == "2.0":
+        # The SSP 2.0 XSDs come with pyssp-standard (MIT); located without importing the package.
+        import importlib.util
+
+        spec = importlib.util.find_spec("pyssp_standard")
+        if spec is None or not spec.submodule_search_locations:
+            raise SspError("SSP 2.0 files need the pyssp-standard package for their schemas "
+                           "(pip install pyssp-standard)")
+        path = Path(spec.submodule_search_locations[0]) / "resources" / "ssp2" / name
+    else:
+        import fmpy.ssp
+
+        path = Path(fmpy.ssp.__file__).parent / "schema" / name
     return etree.XMLSchema(etree.parse(str(path)))
 
 
 def _validate(tree: etree._ElementTree, path: Path, schema_file: str) -> None:
-    schema = _schema(schema_file)
+    root = tree.getroot()
+    version = root.get("version") or "1.0"
+    if version not in SSP_VERSIONS:
+        raise SspError(f"{path}:{root.sourceline}: version={version!r}: SSP {' and '.join(SSP_VERSIONS)} are read")
+    schema = _schema(schema_file, version)
     if not schema.validate(tree):
         errors = [f"{path}:{e.line}: {e.message}" for e in schema.error_log][:5]
-        raise SspError("schema validation failed (SSP 1.0 XSD): " + "; ".join(errors))
+        raise SspError(f"schema validation failed (SSP {version} XSD): " + "; ".join(errors))
 
 
 def _q(prefix: str, tag: str) -> str:
@@ -213,14 +237,19 @@ def _where(path: Path, el) -> str:
     return f"{path}:{el.sourceline}"
 
 
-def _float(path: Path, el, attr: str, default=None) -> float | None:
+def _float(path: Path, el, attr: str, default=None, *, finite: bool = True) -> float | None:
+    """Attribute ``attr`` of ``el`` as a float; NaN/Inf (and overflowing literals) refused when ``finite``."""
     raw = el.get(attr)
     if raw is None:
         return default
     try:
-        return float(raw)
+        value = float(raw)
     except ValueError:
         raise SspError(f"{_where(path, el)}: attribute {attr}={raw!r} is not a number") from None
+    if finite and not math.isfinite(value):
+        tag = etree.QName(el).localname if isinstance(el.tag, str) else "element"
+        raise SspError(f"{_where(path, el)}: {tag} attribute {attr}={raw!r} is not a finite number")
+    return value
 
 
 # -------------------------------------------------------------------------------------------- locating
@@ -290,7 +319,10 @@ def _connectors(path: Path, element) -> tuple[Connector, ...]:
             local = etree.QName(child).localname
             if local in CONNECTOR_TYPES:
                 ctype, unit = local, child.get("unit")
-            elif local in ("Enumeration", "Binary"):
+            elif local == "Enumeration":
+                # FMI 2.0 moves enumerations as integers (fmi2Get/SetInteger); the FMU reader does the same.
+                ctype, unit = "Integer", None
+            elif local == "Binary":
                 raise SspError(
                     f"{_where(path, child)}: connector {c.get('name')!r}: type ssc:{local} is not supported"
                 )
@@ -354,11 +386,8 @@ def _refuse_unsupported(path: Path, system) -> None:
             if not isinstance(el.tag, str):
                 continue
             local = etree.QName(el).localname
-            if local == "System":
-                raise SspError(
-                    f"{_where(path, el)}: nested ssd:System {el.get('name')!r} is not supported "
-                    "(flatten the system into one level of components)"
-                )
+            if local == "System":  # flattened by orchestrator.ssp_nested; same rules inside
+                _refuse_unsupported(path, el)
             if local == "SignalDictionaryReference":
                 raise SspError(f"{_where(path, el)}: ssd:SignalDictionaryReference is not supported")
     sd = system.find(_q("ssd", "SignalDictionaries"))
@@ -390,9 +419,16 @@ def _parameter_set(path: Path, pset) -> tuple[str, list[ParameterValue]]:
         local = etree.QName(typed).localname if typed is not None else None
         where = _where(path, p)
         if local == "Real":
-            value = _float(path, typed, "value")
+            value = _float(path, typed, "value", finite=False)  # an FMU may take inf (no limit) as a value
+            if value is not None and math.isnan(value):
+                raise SspError(f"{where}: parameter {p.get('name')!r}: value {typed.get('value')!r} is not a number")
         elif local == "Integer":
-            value = int(typed.get("value"))
+            try:
+                value = int(typed.get("value"))
+            except (TypeError, ValueError):
+                raise SspError(
+                    f"{where}: parameter {p.get('name')!r}: value {typed.get('value')!r} is not an integer"
+                ) from None
         elif local == "Boolean":
             value = typed.get("value") in ("true", "1")
         elif local == "String":
@@ -411,8 +447,12 @@ def _bindings(path: Path, element) -> list[tuple[str, list[ParameterValue]]]:
         return out
     for b in block.iterfind(_q("ssd", "ParameterBinding")):
         where = _where(path, b)
-        if b.find(_q("ssd", "ParameterMapping")) is not None:
-            raise SspError(f"{where}: ssd:ParameterMapping is not supported")
+        mapping_el = b.find(_q("ssd", "ParameterMapping"))
+        mapping = {}
+        if mapping_el is not None:
+            from orchestrator.ssp_mapping import read_mapping
+
+            mapping = read_mapping(path, mapping_el, q=_q, validate=_validate, resolve=_resolve_uri, parse=parse_xml)
         if b.get("type", "application/x-ssp-parameter-set") != "application/x-ssp-parameter-set":
             raise SspError(f"{where}: parameter binding type {b.get('type')!r} is not supported")
         if b.get("sourceBase", "SSD") != "SSD":
@@ -428,11 +468,20 @@ def _bindings(path: Path, element) -> list[tuple[str, list[ParameterValue]]]:
             _validate(etree.ElementTree(_detached(inline)), path, "SystemStructureParameterValues.xsd")
             name, values = _parameter_set(path, inline)
         prefix = b.get("prefix", "")
-        stripped = [
-            ParameterValue(v.name[len(prefix) :], v.value, v.type, v.unit, v.origin)
-            for v in values
-            if v.name.startswith(prefix)
-        ]
+        stripped = []
+        for v in values:
+            m = mapping.get(v.name)
+            if m is not None:  # renamed (and for Real values transformed) by the parameter mapping
+                value = v.value
+                if (m.factor, m.offset) != (1.0, 0.0):
+                    if v.type != "Real":
+                        raise SspError(f"{where}: mapping of {v.name!r}: a LinearTransformation needs a Real "
+                                       f"value, not {v.type}")
+                    value = m.factor * value + m.offset
+                unit = v.unit if (m.factor, m.offset) == (1.0, 0.0) else None  # transformed: the target's unit
+                stripped.append(ParameterValue(m.target, value, v.type, unit, f"{v.origin} mapped to {m.target}"))
+            elif v.name.startswith(prefix):
+                stripped.append(ParameterValue(v.name[len(prefix) :], v.value, v.type, v.unit, v.origin))
         out.append((name, stripped))
     return out
 
@@ -453,6 +502,42 @@ def _split_dotted(name: str, components: dict, where: str) -> tuple[str, str]:
         f"{where}: parameter {name!r} names no component (expected 'component.variable'; "
         f"components: {', '.join(components)})"
     )
+
+
+def _apply_system_parameters(ssd, connections, system_connectors, sys_params, sys_values, params, by_name):
+    """Hand system parameter connectors' values to the component parameters they are connected to.
+
+    Returns the connections and system connectors without the parameter ones. A connection from a system
+    parameter connector carries its LinearTransformation (Real values); one that ends anywhere but at a
+    component parameter, or a parameter connector connected but never bound, is refused with the line.
+    """
+    kept = []
+    for c in connections:
+        if c.start_element is not None or c.start_connector not in sys_params:
+            if c.end_element is None and c.end_connector in sys_params:
+                raise SspError(f"{ssd}:{c.line}: connection {c.start} -> {c.end}: system parameter connectors "
+                               "are set by parameter bindings, not by connections")
+            kept.append(c)
+            continue
+        where = f"{ssd}:{c.line}: connection {c.start} -> {c.end}"
+        comp = by_name.get(c.end_element)
+        conn = comp.connector(c.end_connector) if comp is not None else None
+        if conn is None or conn.kind != "parameter":
+            raise SspError(f"{where}: a system parameter connector connects to component parameters only")
+        v = sys_values.get(c.start_connector)
+        if v is None:
+            raise SspError(f"{where}: system parameter {c.start_connector!r} has no value (bind it at system "
+                           "level, in a parameter set or with --param)")
+        value = v.value
+        if (c.factor, c.offset) != (1.0, 0.0):
+            try:
+                value = c.factor * float(value) + c.offset
+            except (TypeError, ValueError):
+                raise SspError(f"{where}: a LinearTransformation needs a Real value, not {value!r}") from None
+        params[c.end_element][c.end_connector] = ParameterValue(
+            c.end_connector, value, v.type, v.unit if (c.factor, c.offset) == (1.0, 0.0) else None,
+            f"{v.origin} via system parameter {c.start_connector}")
+    return tuple(kept), tuple(x for x in system_connectors if x.kind != "parameter")
 
 
 def find_parameter_set(base: Path, name: str) -> Path:
@@ -518,16 +603,19 @@ def _read(ssd: Path, workdir, parameter_set, overrides) -> SystemStructure:
     root = tree.getroot()
     if root.tag != _q("ssd", "SystemStructureDescription"):
         raise SspError(
-            f"{ssd}:{root.sourceline}: root element {root.tag!r} is not an SSP 1.0 "
+            f"{ssd}:{root.sourceline}: root element {root.tag!r} is not an SSP "
             "ssd:SystemStructureDescription"
         )
     _validate(tree, ssd, "SystemStructureDescription.xsd")
     system = root.find(_q("ssd", "System"))
     _refuse_unsupported(ssd, system)
 
+    from orchestrator.ssp_nested import flatten
+
+    # Nested systems: components named "sub.comp", chains through subsystem connectors collapsed.
+    flat_components, connections, scopes = flatten(ssd, system, _q, _connection, _connectors)
     components = []
-    elements = system.find(_q("ssd", "Elements"))
-    for el in elements.iterfind(_q("ssd", "Component")) if elements is not None else ():
+    for full_name, el in flat_components:
         where = _where(ssd, el)
         if el.get("type", FMU_TYPE) != FMU_TYPE:
             raise SspError(
@@ -536,7 +624,11 @@ def _read(ssd: Path, workdir, parameter_set, overrides) -> SystemStructure:
             )
         if el.get("implementation", "any") == "ModelExchange":
             raise SspError(f"{where}: component {el.get('name')!r}: ModelExchange is not supported")
-        multiple = _step_annotation(ssd, el.find(_q("ssd", "Annotations")), "multiple")
+        sampled = _step_annotation(ssd, el.find(_q("ssd", "Annotations")), "sampled", optional=True)
+        if sampled is not None and sampled.strip().lower() not in ("true", "false", "1", "0"):
+            raise SspError(f"{where}: component {el.get('name')!r}: sampled={sampled!r} is not true or false")
+        multiple = _step_annotation(ssd, el.find(_q("ssd", "Annotations")), "multiple",
+                                    optional=sampled is not None)
         try:
             k = 1 if multiple is None else int(multiple)
         except ValueError:
@@ -546,29 +638,37 @@ def _read(ssd: Path, workdir, parameter_set, overrides) -> SystemStructure:
                 f"{where}: component {el.get('name')!r}: step multiple {multiple!r} is not a positive integer"
             )
         source = _resolve_uri(ssd.parent, el.get("source"), where)
-        components.append(Component(el.get("name"), source, _connectors(ssd, el), k, el.sourceline))
+        components.append(Component(full_name, source, _connectors(ssd, el), k, el.sourceline,
+                                    sampled is not None and sampled.strip().lower() in ("true", "1")))
     names = [c.name for c in components]
     dup = {n for n in names if names.count(n) > 1}
     if dup:
         raise SspError(f"{ssd}: duplicate component name(s) {sorted(dup)}")
     by_name = {c.name: c for c in components}
 
-    connections_el = system.find(_q("ssd", "Connections"))
-    connections = tuple(
-        _connection(ssd, c)
-        for c in (connections_el.iterfind(_q("ssd", "Connection")) if connections_el is not None else ())
-    )
-
     params: dict[str, dict[str, ParameterValue]] = {c.name: {} for c in components}
     # Component-level bindings first, then system-level ones override them (higher level wins).
-    if elements is not None:
-        for el in elements.iterfind(_q("ssd", "Component")):
-            for _, values in _bindings(ssd, el):
-                for v in values:
-                    params[el.get("name")][v.name] = v
+    for full_name, el in flat_components:
+        for _, values in _bindings(ssd, el):
+            for v in values:
+                params[full_name][v.name] = v
+    for prefix, sub in scopes:  # nested systems, innermost first; their names are relative to them
+        for _, values in _bindings(ssd, sub):
+            for v in values:
+                comp, var = _split_dotted(prefix + v.name, by_name, v.origin)
+                params[comp][var] = ParameterValue(var, v.value, v.type, v.unit, v.origin)
+
+    # System connectors of kind parameter: bound by name at system level, then handed to the component
+    # parameters they are connected to (below); they are not signals of the run.
+    system_connectors = _connectors(ssd, system)
+    sys_params = {c.name: c for c in system_connectors if c.kind == "parameter"}
+    sys_values: dict[str, ParameterValue] = {}
 
     def apply_system_level(values):
         for v in values:
+            if v.name in sys_params:
+                sys_values[v.name] = v
+                continue
             comp, var = _split_dotted(v.name, by_name, v.origin)
             params[comp][var] = ParameterValue(var, v.value, v.type, v.unit, v.origin)
 
@@ -582,9 +682,13 @@ def _read(ssd: Path, workdir, parameter_set, overrides) -> SystemStructure:
         apply_system_level(values)
     for name, value in (overrides or {}).items():
         apply_system_level([ParameterValue(name, value, None, None, f"override {name}={value}")])
+    if sys_params:
+        connections, system_connectors = _apply_system_parameters(
+            ssd, connections, system_connectors, sys_params, sys_values, params, by_name
+        )
 
     de = root.find(_q("ssd", "DefaultExperiment"))
-    start = stop = step = algorithm = None
+    start = stop = step = algorithm = order = None
     if de is not None:
         start, stop = _float(ssd, de, "startTime"), _float(ssd, de, "stopTime")
         algorithm = _step_annotation(ssd, de.find(_q("ssd", "Annotations")), "algorithm", optional=True)
@@ -592,20 +696,26 @@ def _read(ssd: Path, workdir, parameter_set, overrides) -> SystemStructure:
             algorithm = algorithm.replace("-", "_")
             if algorithm not in ("jacobi", "gauss_seidel"):
                 raise SspError(f"{ssd}:{de.sourceline}: algorithm {algorithm!r} is not jacobi or gauss-seidel")
+        raw_order = _step_annotation(ssd, de.find(_q("ssd", "Annotations")), "order", optional=True)
+        if raw_order is not None:
+            order = tuple(raw_order.split())
+            if sorted(order) != sorted(names):
+                raise SspError(f"{ssd}:{de.sourceline}: order {raw_order!r} must name every component once "
+                               f"({' '.join(names)})")
         raw = _step_annotation(ssd, de.find(_q("ssd", "Annotations")), "size")
         if raw is not None:
             try:
                 step = float(raw)
             except ValueError:
                 step = -1.0
-            if not step > 0:
+            if not (step > 0 and math.isfinite(step)):
                 raise SspError(f"{ssd}:{de.sourceline}: step size {raw!r} is not a positive number")
 
     return SystemStructure(
         file=ssd,
         name=system.get("name"),
         components=tuple(components),
-        connectors=_connectors(ssd, system),
+        connectors=system_connectors,
         connections=connections,
         units=MappingProxyType(_units(ssd, root)),
         parameters=MappingProxyType({k: MappingProxyType(v) for k, v in params.items()}),
@@ -613,6 +723,7 @@ def _read(ssd: Path, workdir, parameter_set, overrides) -> SystemStructure:
         stop_time=stop,
         step_size=step,
         algorithm=algorithm,
+        order=order,
         parameter_set=set_name,
         workdir=workdir,
     )

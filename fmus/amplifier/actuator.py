@@ -77,6 +77,30 @@ def actuator_force(p: AmplifierParameters, i1, i2, x) -> np.ndarray:
     return push_pull_force(p, i1, i2, x)
 
 
+def mean_force(p: AmplifierParameters, mean_1, mean_2, mean_sq_1, mean_sq_2, x) -> np.ndarray:
+    """Average force [N] over a step with ``x`` [m] held, from the coil currents' averages over it.
+
+    With ``x`` fixed the linear law is linear in ``i_1 - i_2`` and the push-pull law is linear in ``i_1^2``
+    and ``i_2^2`` (eq. 16: the gaps do not change), so the mean force is the law applied to the means:
+    ``k_i (mean i_1 - mean i_2) / 2 - k_x x`` or ``c mean(i_1^2) / d_1^2 - c mean(i_2^2) / d_2^2``.
+
+    Parameters
+    ----------
+    mean_1, mean_2 : array_like
+        Averages of ``i_1``, ``i_2`` over the step [A].
+    mean_sq_1, mean_sq_2 : array_like
+        Averages of ``i_1^2``, ``i_2^2`` over the step [A^2] (used by the push-pull law only).
+    x : array_like
+        Rotor displacement [m], held over the step.
+    """
+    if p.force_law == "linear":
+        return actuator_force(p, mean_1, mean_2, x)
+    x = np.asarray(x, dtype=float)
+    c = _force_constant(p)
+    return (c * np.asarray(mean_sq_1, dtype=float) / magnetic_length(p, p.air_gap - x) ** 2
+            - c * np.asarray(mean_sq_2, dtype=float) / magnetic_length(p, p.air_gap + x) ** 2)
+
+
 def coil_inductance(p: AmplifierParameters) -> float:
     """Inductance of one coil [H]: the parameter when set, else ``mu0 N^2 A_g / (2 g0 + l / mu_r)``.
 

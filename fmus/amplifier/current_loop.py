@@ -11,6 +11,9 @@ Over a step with ``i*`` held, the unsaturated solution is the exact exponential
 solution is used whenever the slope at the start respects the voltage bound over the whole range of
 currents crossed; otherwise (slew-rate limited) the ODE is integrated with classical RK4 sub-steps no
 longer than ``0.05 / omega_a`` (never forward Euler at the macro step).
+
+:meth:`CurrentLoop.step_with_means` also returns the averages of ``i`` and ``i^2`` over the step (closed form
+on the exponential, two extra RK4 states on the sub-steps): the exact mean force over the step.
 """
 
 from __future__ import annotations
@@ -49,6 +52,7 @@ class CurrentLoop:
         self._v_over_l = params.supply_voltage / self.inductance  # A/s
         self._r_over_l = params.coil_resistance / self.inductance  # 1/s
         self._decay: dict[float, float] = {}
+        self._weights: dict[float, tuple[float, float]] = {}
 
     def _slope(self, i: np.ndarray, target: np.ndarray) -> np.ndarray:
         lo = -self._v_over_l - self._r_over_l * i
@@ -57,11 +61,49 @@ class CurrentLoop:
 
     def step(self, i0: np.ndarray, target: np.ndarray, h: float) -> np.ndarray:
         """Currents [A] after ``h`` [s] from ``i0`` [A] towards the held commands ``target`` [A]."""
+        return self._advance(i0, target, h, False)[0]
+
+    def step_with_means(self, i0: np.ndarray, target: np.ndarray, h: float):
+        """Currents after ``h`` [s] and their averages over the step: ``(i(h), mean i, mean i^2)``.
+
+        ``mean i = (1/h) int_0^h i ds`` [A] and ``mean i^2`` [A^2] (same shape as ``i0``), from which the
+        average force over the step follows exactly when the displacement is held (the force law is
+        linear in ``i`` or in ``i^2`` per electromagnet: :func:`fmus.amplifier.actuator.mean_force`).
+
+        Exponential branch: closed form of ``i(s) = i* + (i0 - i*) e^{-omega s}``::
+
+            mean i   = i* + (i0 - i*) w1,                       w1 = (1 - e^{-omega h}) / (omega h),
+            mean i^2 = i*^2 + (i0 - i*) (2 i* w1 + (i0 - i*) w2),  w2 = (1 - e^{-2 omega h}) / (2 omega h).
+
+        RK4 branch (voltage-limited slew): the integrals ``int i ds`` and ``int i^2 ds`` are two extra
+        states of the same RK4 sub-steps (their slopes are ``i`` and ``i^2`` at the four stage points), so
+        they carry the sub-steps' own O(dt^4) accuracy; the current itself is stepped exactly as by
+        :meth:`step`. ``h = 0``: the means are the present values.
+        """
+        return self._advance(i0, target, h, True)
+
+    def _mean_weights(self, h: float) -> tuple[float, float]:
+        w = self._weights.get(h)
+        if w is None:
+            z = self.omega * h
+            # expm1: no cancellation when omega h is small (h = Ts/N, omega h ~ 0.4/N)
+            w = self._weights.setdefault(h, (-math.expm1(-z) / z, -math.expm1(-2.0 * z) / (2.0 * z)))
+        return w
+
+    def _advance(self, i0: np.ndarray, target: np.ndarray, h: float, means: bool):
         decay = self._decay.get(h)
         if decay is None:
             decay = self._decay.setdefault(h, math.exp(-self.omega * h))
         diff = i0 - target
         i_end = target + diff * decay
+        mean = mean_sq = None
+        if means:
+            if h > 0:
+                w1, w2 = self._mean_weights(h)
+                mean = target + diff * w1
+                mean_sq = target * target + diff * (2.0 * target * w1 + diff * w2)
+            else:
+                mean, mean_sq = np.array(i0, dtype=float), i0 * i0
         # Worst-case headroom along the path: the largest |i| crossed lowers the available voltage.
         need = self.omega * np.abs(diff) + self._r_over_l * np.maximum(np.abs(i0), np.abs(target))
         saturated = need > self._v_over_l
@@ -70,14 +112,26 @@ class CurrentLoop:
             tg = target[saturated]
             n_sub = max(1, math.ceil(h * self.omega / 0.05))
             dt = h / n_sub
+            s1 = np.zeros_like(i)  # sum over sub-steps of i_a + 2 i_b + 2 i_c + i_d (RK4 weights)
+            s2 = np.zeros_like(i)  # the same for i^2
             for _ in range(n_sub):
                 k1 = self._slope(i, tg)
-                k2 = self._slope(i + 0.5 * dt * k1, tg)
-                k3 = self._slope(i + 0.5 * dt * k2, tg)
-                k4 = self._slope(i + dt * k3, tg)
+                i_b = i + 0.5 * dt * k1
+                k2 = self._slope(i_b, tg)
+                i_c = i + 0.5 * dt * k2
+                k3 = self._slope(i_c, tg)
+                i_d = i + dt * k3
+                k4 = self._slope(i_d, tg)
+                if means:
+                    s1 += i + 2.0 * i_b + 2.0 * i_c + i_d
+                    s2 += i * i + 2.0 * (i_b * i_b) + 2.0 * (i_c * i_c) + i_d * i_d
                 i += dt / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
             i_end[saturated] = i
-        return i_end
+            if means and h > 0:
+                # (dt / 6) sum / h with dt = h / n_sub
+                mean[saturated] = s1 / (6.0 * n_sub)
+                mean_sq[saturated] = s2 / (6.0 * n_sub)
+        return i_end, mean, mean_sq
 
 
 def step_coil_currents(p: AmplifierParameters, i0, target, h: float) -> np.ndarray:

@@ -2,6 +2,9 @@
 
 Variables (``k`` = 1..4): inputs ``axis_k.u`` [V] control voltage, ``axis_k.x`` [m] rotor displacement at
 the bearing; outputs ``axis_k.F`` [N] force on the rotor (direct feedthrough of ``axis_k.x`` only),
+``axis_k.F_mean`` [N] that force averaged over the step just taken (the exact impulse over the step divided
+by ``h``, for a consumer that holds its force input over its step; also direct feedthrough of ``axis_k.x``
+only; equal to ``axis_k.F`` before the first step),
 ``axis_k.i_c`` [A] control current, ``axis_k.i_1``/``axis_k.i_2`` [A] coil currents; parameters: every
 field of :class:`~fmus.amplifier.parameters.AmplifierParameters`, same name, same SI unit.
 """
@@ -55,6 +58,8 @@ class AmplifierActuatorFmu(DeclaredVariables, Fmi2Slave):
         self._x = np.zeros(N_AXES)
         self._model: AmplifierActuator | None = None
         self._force = np.zeros(N_AXES)
+        self._force_mean = np.zeros(N_AXES)
+        self._mean_dirty = True
         self._dirty = True
 
         for name in self._params:
@@ -109,6 +114,14 @@ class AmplifierActuatorFmu(DeclaredVariables, Fmi2Slave):
                 depends=[f"{a}.x"],
             )
             self._real(
+                f"{a}.F_mean",
+                "N",
+                f"force on the rotor averaged over the last communication step, axis {k + 1}",
+                Fmi2Causality.output,
+                getter=lambda k=k: float(self._mean_forces()[k]),
+                depends=[f"{a}.x"],
+            )
+            self._real(
                 f"{a}.i_c",
                 "A",
                 f"control current (i_1 - i_2)/2, axis {k + 1}",
@@ -137,12 +150,12 @@ class AmplifierActuatorFmu(DeclaredVariables, Fmi2Slave):
 
     def _set_input(self, array, k, value):
         array[k] = value
-        self._dirty = True
+        self._dirty = self._mean_dirty = True
 
     def _ensure(self) -> AmplifierActuator:
         if self._model is None:
             self._model = AmplifierActuator(AmplifierParameters.from_fmu_parameters(self._params), N_AXES)
-            self._dirty = True
+            self._dirty = self._mean_dirty = True
         return self._model
 
     def _forces(self) -> np.ndarray:
@@ -152,10 +165,17 @@ class AmplifierActuatorFmu(DeclaredVariables, Fmi2Slave):
             self._dirty = False
         return self._force
 
+    def _mean_forces(self) -> np.ndarray:
+        model = self._ensure()
+        if self._mean_dirty:
+            self._force_mean = model.mean_force(self._x)
+            self._mean_dirty = False
+        return self._force_mean
+
     def exit_initialization_mode(self):
         self._ensure()
 
     def do_step(self, current_time: float, step_size: float) -> bool:
         self._ensure().step(self._u, step_size)
-        self._dirty = True
+        self._dirty = self._mean_dirty = True
         return True

@@ -28,6 +28,12 @@ from fmus.rotor.elements import RPM, Connection, Disk, PointMass, bearing, diago
 from fmus.rotor.modal_import import ModalStateSpace
 from fmus.rotor.timoshenko import AXIAL_TORSION_DOFS, LATERAL_DOFS
 
+MAX_FILE_BYTES = 10_000_000  # refused up front: a rotor file is a few kB
+MAX_MAGNITUDE = 1e20  # largest number accepted in any field (stiffnesses of rigid links are ~1e12-1e15)
+MAX_INTEGER = 100_000
+MAX_ELEMENTS = 1000  # shaft elements in total
+MAX_YOUNGS_MODULUS = 1.5e12  # Pa; diamond is 1.2e12
+MAX_LENGTH = 1000.0  # m, any length or diameter after unit conversion
 LENGTH_UNITS = {"m": 1.0, "mm": 1e-3, "in": 0.0254}
 MASS_UNITS = {"kg": 1.0, "g": 1e-3, "lb": 0.45359237}
 FORCE_UNITS = {"N": 1.0, "lbf": 4.4482216152605}
@@ -123,9 +129,13 @@ class _Table:
     def _num(self, name, v, *, positive=False, nonneg=False):
         if isinstance(v, bool) or not isinstance(v, (int, float)):
             raise self.error(name, f"must be a number, got {v!r}")
+        if isinstance(v, int) and abs(v) > MAX_MAGNITUDE:
+            raise self.error(name, f"number too large ({len(str(abs(v)))} digits)")
         v = float(v)
         if not math.isfinite(v):
             raise self.error(name, f"must be finite, got {v}")
+        if abs(v) > MAX_MAGNITUDE:
+            raise self.error(name, f"implausibly large ({v:g}; at most {MAX_MAGNITUDE:g} in any unit)")
         if positive and v <= 0:
             raise self.error(name, f"must be > 0, got {v:g}")
         if nonneg and v < 0:
@@ -182,6 +192,8 @@ class _Table:
             raise self.error(name, f"must be an integer, got {v!r}")
         if minimum is not None and v < minimum:
             raise self.error(name, f"must be >= {minimum}, got {v}")
+        if abs(v) > MAX_INTEGER:
+            raise self.error(name, f"must be <= {MAX_INTEGER}, got a {len(str(abs(v)))}-digit number")
         return v
 
     def table(self, name, *, required=False):
@@ -204,13 +216,29 @@ class _Table:
 
 def _read_toml(path):
     path = Path(path)
+    if path.is_dir():
+        raise DefinitionError(path, None, "is a directory, not a rotor file")
     try:
-        with open(path, "rb") as fh:
-            return tomllib.load(fh)
+        size = path.stat().st_size
     except FileNotFoundError:
         raise DefinitionError(path, None, "file not found") from None
+    if size > MAX_FILE_BYTES:
+        raise DefinitionError(path, None, f"file of {size / 1e6:.0f} MB refused (a rotor file is at most "
+                              f"{MAX_FILE_BYTES // 1_000_000} MB)")
+    try:
+        with open(path, "rb") as fh:
+            text = fh.read().decode("utf-8")
+    except FileNotFoundError:
+        raise DefinitionError(path, None, "file not found") from None
+    except UnicodeDecodeError as exc:
+        raise DefinitionError(path, None, f"not a UTF-8 text file (byte {exc.start}: binary, or another "
+                              "encoding such as latin-1; save it as UTF-8)") from None
+    try:
+        return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise DefinitionError(path, None, f"invalid TOML: {exc}") from None
+    except RecursionError:
+        raise DefinitionError(path, None, "invalid TOML: nesting too deep") from None
 
 
 def load_rotor(path) -> RotorDefinition | ModalStateSpace:
@@ -223,6 +251,18 @@ def load_rotor(path) -> RotorDefinition | ModalStateSpace:
     root = _Table(str(path), "", _read_toml(path))
     kind = root.string("kind", required=True, choices=("fe", "modal"))
     return _load_fe(root) if kind == "fe" else _load_modal(root)
+
+
+def fe_rotor_from_data(data: dict, file: str) -> RotorDefinition:
+    """Validate an already parsed ``kind = "fe"`` rotor table (as :func:`load_rotor` reads a file).
+
+    For tools that edit a rotor file's contents (model updating) and need exactly what reloading the
+    edited file would give.
+    """
+    root = _Table(str(file), "", data)
+    if root.string("kind", required=True, choices=("fe", "modal")) != "fe":
+        raise root.error("kind", "must be 'fe' here")
+    return _load_fe(root)
 
 
 def _load_modal(root: _Table) -> ModalStateSpace:
@@ -296,12 +336,19 @@ def _load_fe(root: _Table) -> RotorDefinition:
     materials = {}
     for t in root.array_of_tables("materials"):
         mname = t.string("name", required=True)
+        if mname in materials:
+            raise t.error("name", f"duplicate material name {mname!r} (each name once)")
         E = t.number("youngs_modulus", required=True, positive=True)
+        if E > MAX_YOUNGS_MODULUS:
+            raise t.error("youngs_modulus", f"{E:g} Pa is not a material (at most {MAX_YOUNGS_MODULUS:g} Pa)")
         rho = t.number("density", required=True, nonneg=True)
         nu = t.number("poisson", None)
         Gm = t.number("shear_modulus", None, positive=True)
         if nu is None and Gm is None:
             raise t.error("poisson", "missing required field (give poisson or shear_modulus)")
+        if nu is not None and Gm is not None and abs(E / (2 * Gm) - 1 - nu) > 1e-3:
+            raise t.error("shear_modulus", f"inconsistent with youngs_modulus and poisson: E / (2 (1 + nu)) = "
+                          f"{E / (2 * (1 + nu)):g} Pa, given {Gm:g} Pa (give one of them)")
         if nu is None:
             nu = E / (2 * Gm) - 1
         if Gm is None:
@@ -323,6 +370,9 @@ def _load_fe(root: _Table) -> RotorDefinition:
         di = t.number("inner_diameter", 0.0, nonneg=True) * lu
         ks = t.number("stiffness_diameter", None, positive=True)
         ks = do if ks is None else ks * lu
+        for key, val in (("length", L), ("outer_diameter", do), ("stiffness_diameter", ks)):
+            if val > MAX_LENGTH:
+                raise t.error(key, f"{val:g} m is not a rotor dimension (at most {MAX_LENGTH:g} m)")
         if di >= min(do, ks):
             raise t.error("inner_diameter", f"must be smaller than the outer diameter ({di:g} >= {do:g} m)")
         matname = t.string("material", required=True)
@@ -334,6 +384,9 @@ def _load_fe(root: _Table) -> RotorDefinition:
         E, Gm, rho, nu = materials[matname]
         for k, v in zip(cols, (L / ne, do, di, E, Gm, rho, nu, ks), strict=True):
             cols[k].extend([v] * ne)
+    if len(cols["length"]) > MAX_ELEMENTS:
+        raise root.error("shaft", f"{len(cols['length'])} elements in total; at most {MAX_ELEMENTS} (dense "
+                         "matrices: memory grows with the square)")
     arr = {k: np.array(v) for k, v in cols.items()}
     shaft = ShaftElements(
         arr["length"],
@@ -383,6 +436,10 @@ def _load_fe(root: _Table) -> RotorDefinition:
             do = t.number("outer_diameter", required=True, positive=True) * lu
             di = t.number("inner_diameter", 0.0, nonneg=True) * lu
             th = t.number("thickness", required=True, positive=True) * lu
+            if di >= do:
+                raise t.error("inner_diameter", f"must be smaller than outer_diameter ({di:g} >= {do:g} m)")
+            if max(do, th) > MAX_LENGTH:
+                raise t.error("outer_diameter", f"not a disk dimension (at most {MAX_LENGTH:g} m)")
             matname = t.string("material", required=True)
             if matname not in materials:
                 raise t.error("material", f"unknown material {matname!r}")
@@ -404,10 +461,16 @@ def _load_fe(root: _Table) -> RotorDefinition:
     for t in root.array_of_tables("bearings"):
         n = node_of(t)
         n2 = node_of(t, "node2", "position2", required=False)
+        if n2 == n:
+            raise t.error("node2", f"is the bearing's own node {n} (omit node2 for a bearing to ground)")
         sp = t.numbers("speeds_rpm", None)
+        if sp is not None and sp.size == 0:
+            raise t.error("speeds_rpm", "is an empty list (omit it for constant coefficients)")
         coef = {}
         for key in ("kxx", "kxy", "kyx", "kyy", "cxx", "cxy", "cyx", "cyy"):
             v = t.numbers(key, None, required=key in ("kxx", "kyy"))
+            if v is not None and v.size == 0:
+                raise t.error(key, "is an empty list")
             coef[key] = np.zeros(1) if v is None else v * (kt if key[0] == "k" else ct)
             if v is not None and v.size > 1 and (sp is None or v.size != sp.size):
                 raise t.error(key, f"has {v.size} values; speeds_rpm must list as many speeds")
@@ -436,6 +499,8 @@ def _load_fe(root: _Table) -> RotorDefinition:
     for t in root.array_of_tables("supports"):
         n = node_of(t)
         n2 = node_of(t, "node2", "position2", required=False)
+        if n2 == n:
+            raise t.error("node2", f"is the support's own node {n} (omit node2 for a support to ground)")
         k = per_dof(t, "stiffness")
         c = per_dof(t, "damping")
         if not k and not c:

@@ -201,9 +201,10 @@ def modes(model, speed: float = 0.0, *, keep_shapes=False, n_modes: int | None =
         Keep the displacement eigenvectors in the result.
     n_modes : int, optional, keyword-only
         Only the lowest ``n_modes`` modes are wanted: an FE model is then solved in a Ritz basis of its
-        ``max(60, 4 n_modes)`` lowest undamped modes (as the Campbell diagram is; much faster for large
-        models, equal to the full solution of the low modes within 0.1 % in the tests). Without it the full
-        first-order problem is solved.
+        ``max(60, 4 n_modes)`` lowest undamped modes, enlarged by residual corrections until each wanted
+        mode's estimated relative eigenvalue error is below 1e-5, else solved in full
+        (:mod:`fmus.rotor.eigensolve`; as the Campbell diagram is). Without it the full first-order
+        problem is solved.
     """
     if isinstance(model, LinearRotorModel):
         lam, vec = sla.eig(model.A(speed))
@@ -211,15 +212,15 @@ def modes(model, speed: float = 0.0, *, keep_shapes=False, n_modes: int | None =
         h = whirl_indices(X, Y) if X is not None else None
         res = classify(lam, whirl_index=h, shapes=vec if keep_shapes else None)
     elif isinstance(model, RotorModel):
-        M, C, G, K = model.matrices(speed)
-        n_basis = None if n_modes is None else max(60, 4 * n_modes)
         with single_thread_blas():
-            if n_basis is None or 2 * n_basis >= model.n_dofs:
+            if n_modes is None:
+                M, C, G, K = model.matrices(speed)
                 lam, vec = first_order_eig(M, C + speed * G, K)
             else:
-                phi = ritz_basis(model, n_basis, speed=speed)
-                lam, v = first_order_eig(phi.T @ M @ phi, phi.T @ (C + speed * G) @ phi, phi.T @ K @ phi)
-                vec = phi @ v
+                from fmus.rotor.eigensolve import LowModeSolver  # noqa: PLC0415 - eigensolve imports this module
+
+                low = LowModeSolver(model, n_modes, basis_speed=speed).solve(speed)
+                lam, vec = low.eigenvalues, low.vectors
         ix = np.arange(model.n_nodes) * len(model.dof_names)
         h = whirl_indices(vec[ix], vec[ix + 1])
         res = classify(

@@ -154,12 +154,12 @@ def frf_function(loop: LoopSpec, pairs: list[tuple[str, str]]) -> Callable[[np.n
 
 def spectral_radius(loop: LoopSpec) -> float:
     """Largest eigenvalue modulus of the discrete closed loop (< 1: asymptotically stable)."""
-    return float(np.abs(np.linalg.eigvals(np.asarray(loop.state_space().A))).max())
+    return float(np.abs(loop.poles()).max())
 
 
 def dominant_pole(loop: LoopSpec) -> tuple[float, float]:
     """``(modulus, frequency_hz)`` of the discrete closed loop's largest eigenvalue."""
-    ev = np.linalg.eigvals(np.asarray(loop.state_space().A))
+    ev = loop.poles()  # lifted over a sampled component's period: no aliased copies
     z = ev[np.argmax(np.abs(ev))]
     return float(abs(z)), float(abs(np.angle(z)) / (2 * np.pi * loop.step_size))
 

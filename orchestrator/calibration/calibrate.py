@@ -14,29 +14,54 @@ lowers the RSS by about ``k`` noise variances, far less than the ``k ln N`` pena
 
 from __future__ import annotations
 
+import logging
 import os
+from collections.abc import Callable, Mapping
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 
 import numpy as np
 
+from orchestrator.calibration import evidence
 from orchestrator.calibration.candidates import Candidate, Target, library
 from orchestrator.calibration.characterize import ResidualFeatures, characterize, frequency_shift
 from orchestrator.calibration.fit import FitResult, bic, fit_candidate
 from orchestrator.calibration.loop_model import LoopSpec
+from orchestrator.calibration.noise import NoiseFloor, from_scatter
 from orchestrator.calibration.residual import FrfData, Residual, residual
+from orchestrator.calibration.verdict import Verdict, assess
+
+MAX_TRIES = 6  # candidates of a round examined (best BIC first) before the round gives up
+EQUIVALENT_BIC = 2.0  # fits of other candidates this close to the accepted one are indistinguishable from it
 
 
 @dataclass(frozen=True)
 class AcceptedEffect:
-    fit: FitResult
+    fit: FitResult                 # jointly refitted with the effects accepted after it (final values)
     features_before: ResidualFeatures
     ranking: tuple[tuple[str, str, float], ...]  # (candidate, target, BIC) of all fits in that round
     evidence: str
+    at_acceptance: FitResult | None = None  # the fit as it was accepted, before any joint refit
+    checks: tuple[str, ...] = ()   # the tests it passed (significance, held-out lines, ...)
+    # Other effects the data cannot tell from this one (BIC within EQUIVALENT_BIC): the FRFs measured from
+    # these inputs to these outputs are the same for both (e.g. a delay in the sensor path and in the command
+    # path of one loop), so the place is undetermined; their fitted values are kept.
+    alternatives: tuple[FitResult, ...] = ()
+
+
+@dataclass(frozen=True)
+class Rejection:
+    """A candidate that ranked well but failed a test: why it was not added."""
+
+    candidate: str
+    target: str
+    reason: str
+    values: Mapping[str, float] = field(default_factory=dict)
 
 
 @dataclass(frozen=True)
 class CalibrationResult:
-    """What calibration found: the effects, the error before and after, the final model."""
+    """What calibration found: the effects, the error before and after, the final model and the verdict."""
 
     error_before: float
     error_after: float
@@ -45,6 +70,33 @@ class CalibrationResult:
     residual_after: Residual
     spec: LoopSpec
     rounds: tuple[tuple[tuple[str, str, float], ...], ...] = field(default=())
+    noise_floor: NoiseFloor | None = None
+    verdict: Verdict | None = None
+    rejected: tuple[Rejection, ...] = ()
+    stop_reason: str = ""
+
+
+@contextmanager
+def _local_client():
+    """A LocalCluster client whose shutdown chatter stays off stderr.
+
+    At close, Dask's nanny logs "Worker process still alive after ... seconds, killing" for every worker
+    still busy in numpy: harmless (the fits are done), but it reads like a failure. Those loggers are set to
+    ERROR while the cluster lives.
+    """
+    from dask.distributed import Client, LocalCluster
+
+    names = ("distributed.nanny", "distributed.worker", "distributed.scheduler", "distributed.core")
+    saved = {n: logging.getLogger(n).level for n in names}
+    for n in names:
+        logging.getLogger(n).setLevel(logging.ERROR)
+    try:
+        with LocalCluster(n_workers=min(2, os.cpu_count() or 1), threads_per_worker=1, processes=True,
+                          dashboard_address=":0") as cluster, Client(cluster) as client:
+            yield client
+    finally:
+        for n, level in saved.items():
+            logging.getLogger(n).setLevel(level)
 
 
 def _fit_job(job):
@@ -59,9 +111,13 @@ def _fit_job(job):
 def _map(jobs, *, parallel, scheduler, progress):
     if scheduler == "serial" or not (parallel or scheduler) or len(jobs) < 2:
         return [_fit_job(j) for j in jobs]
+    from orchestrator.bundle import bundles_for_files
     from orchestrator.sweep import map_points
 
-    return map_points(_fit_job, jobs, scheduler=scheduler, progress=progress)
+    # The FMUs the linear models read travel to workers that do not share this file system.
+    fmus = {c.build.fmu for _, spec, *_ in jobs for c in spec.components if hasattr(c.build, "fmu")}
+    return map_points(_fit_job, jobs, scheduler=scheduler, progress=progress,
+                      bundles=lambda: bundles_for_files(fmus))
 
 
 def _evidence(fit: FitResult, bic_before: float, feats: ResidualFeatures, second: FitResult | None,
@@ -80,27 +136,43 @@ def _evidence(fit: FitResult, bic_before: float, feats: ResidualFeatures, second
 
 def calibrate(spec: LoopSpec, data: FrfData, *, candidates: list[Candidate] | None = None,
               max_effects: int = 4, min_delta_bic: float = 10.0, parallel: bool = False,
-              scheduler: str | None = None, progress: bool = False) -> CalibrationResult:
-    """Find the effects that ``spec`` lacks to explain ``data``; see the module docstring."""
+              scheduler: str | None = None, progress: bool = False, noise: NoiseFloor | None = None,
+              accept: Callable[[LoopSpec, LoopSpec], tuple[bool, str]] | None = None) -> CalibrationResult:
+    """Find the effects that ``spec`` lacks to explain ``data``; see the module docstring.
+
+    Parameters
+    ----------
+    noise : NoiseFloor, optional
+        What the data can resolve (declared in the dataset); default: estimated from the scatter between
+        neighbouring lines of the residual (:func:`.noise.from_scatter`), re-estimated after each effect.
+    accept : callable, optional
+        ``accept(candidate_spec, current_spec) -> (passed, text)``: one more test an effect must pass (the
+        time-series path: the time-domain residual must fall).
+    """
     candidates = library() if candidates is None else candidates
     if parallel and scheduler is None:
         # One LocalCluster for every round, instead of one per round (seconds of start-up each).
-        from dask.distributed import Client, LocalCluster
-
-        with LocalCluster(n_workers=min(2, os.cpu_count() or 1), threads_per_worker=1,
-                          processes=True) as cluster, Client(cluster) as client:
+        with _local_client() as client:
             return calibrate(spec, data, candidates=candidates, max_effects=max_effects,
-                             min_delta_bic=min_delta_bic, parallel=True, scheduler=client, progress=progress)
+                             min_delta_bic=min_delta_bic, parallel=True, scheduler=client, progress=progress,
+                             noise=noise, accept=accept)
     channels = list(data.channels)
     current = spec
     res0 = residual(data, current.frf(data.frequency_hz, channels))
     res = res0
+    floor = noise if noise is not None else from_scatter(res0)
     n = 2 * data.H.size
     current_bic = bic(res.error ** 2 * data.H.size, n, 0)
     accepted: list[tuple[Candidate, Target, AcceptedEffect]] = []
+    rejected: list[Rejection] = []
     rounds = []
     k_total = 0
+    stop = f"--max-effects {max_effects} reached"
     while len(accepted) < max_effects:
+        verdict = assess(res, floor, n_effects=len(accepted))
+        if verdict.at_floor:
+            stop = "the residual is at the noise floor"
+            break
         feats = characterize(res)
         # An accepted effect is refitted jointly with the others, never added a second time.
         done = {(a[0].name, a[1].label) for a in accepted}
@@ -111,20 +183,39 @@ def calibrate(spec: LoopSpec, data: FrfData, *, candidates: list[Candidate] | No
         # BIC of a fit counts only its own parameters; add those already accepted.
         ranking = tuple((f.candidate, f.target, f.bic + k_total * np.log(n)) for f in fits)
         rounds.append(ranking)
-        if not fits or not np.isfinite(fits[0].bic):
+        chosen = None
+        chi2_now = floor.chi2(res.log_ratio)
+        stop = "no candidate passes the tests"
+        for best in [f for f in fits if np.isfinite(f.bic)][:MAX_TRIES]:
+            if best.bic + k_total * np.log(n) > current_bic - min_delta_bic:
+                stop = stop if rejected else f"no candidate lowers the BIC by more than {min_delta_bic:g}"
+                break
+            cand = next(c for c in candidates if c.name == best.candidate)
+            target = next(t for t in cand.targets(current) if t.label == best.target)
+            checks = _examine(cand, current, target, data, best, feats, floor, chi2_now, len(fits), accept)
+            if isinstance(checks, str):
+                rejected.append(Rejection(best.candidate, best.target, checks, dict(best.physical or best.values)))
+                continue
+            chosen = (best, cand, target, checks)
             break
-        best = fits[0]
-        best_bic = best.bic + k_total * np.log(n)
-        if best_bic > current_bic - min_delta_bic:
+        if chosen is None:
             break
-        cand = next(c for c in candidates if c.name == best.candidate)
-        target = next(t for t in cand.targets(current) if t.label == best.target)
-        second = next((f for f in fits[1:] if (f.candidate, f.target) != (best.candidate, best.target)), None)
+        best, cand, target, checks = chosen
+        second = next((f for f in fits if (f.candidate, f.target) != (best.candidate, best.target)), None)
         try:
             shift = frequency_shift(current, data)
         except Exception:  # noqa: BLE001 - evidence only; a model that cannot be evaluated there has none
             shift = None
-        effect = AcceptedEffect(best, feats, ranking, _evidence(best, current_bic, feats, second, shift))
+        alternatives = tuple(f for f in fits if f.candidate != best.candidate and np.isfinite(f.bic)
+                             and abs(f.bic - best.bic) <= EQUIVALENT_BIC)
+        text = _evidence(best, current_bic, feats, second, shift)
+        if alternatives:
+            text += (" Indistinguishable from " + ", ".join(
+                f"{f.candidate} at {f.target} (delta BIC {f.bic - best.bic:+.1f}; "
+                + ", ".join(f"{k} = {v:.4g}" for k, v in (f.physical or f.values).items()) + ")"
+                for f in alternatives) + ": these data cannot tell them apart.")
+        effect = AcceptedEffect(best, feats, ranking, text, at_acceptance=best, checks=tuple(checks),
+                                alternatives=alternatives)
         accepted.append((cand, target, effect))
         k_total += best.k
         current = best.spec
@@ -134,8 +225,33 @@ def calibrate(spec: LoopSpec, data: FrfData, *, candidates: list[Candidate] | No
             current, accepted = _refine_jointly(spec, data, accepted)
         res = residual(data, current.frf(data.frequency_hz, channels))
         current_bic = bic(res.error ** 2 * data.H.size, n, k_total)
+        if noise is None:
+            floor = from_scatter(res)
+    verdict = assess(res, floor, n_effects=len(accepted))
     return CalibrationResult(res0.error, res.error, tuple(a[2] for a in accepted), res0, res, current,
-                             tuple(rounds))
+                             tuple(rounds), noise_floor=floor, verdict=verdict, rejected=tuple(rejected),
+                             stop_reason=stop)
+
+
+def _examine(cand, current, target, data, fit, feats, floor, chi2_now, n_fits, accept) -> list[str] | str:
+    """The tests of :mod:`.evidence` (cheapest first): the passed ones' texts, or why it failed."""
+    chi2_fit = floor.chi2(evidence.log_ratio(data.H, fit.spec.frf(data.frequency_hz, list(data.channels))))
+    sig = evidence.significance(chi2_now, chi2_fit, fit.k, floor, n_fits)
+    if not sig.passed:
+        return f"not significant against the noise floor: {sig.text}"
+    why = evidence.at_bound(cand, current, target, feats, fit) or cand.implausible(current, target, fit.values, data)
+    if why:
+        return f"implausible: {why}"
+    cv = evidence.cross_validate(cand, current, target, data, fit, feats, floor)
+    if not cv.passed:
+        return f"no improvement on held-out lines: {cv.text}"
+    checks = [sig.text, cv.text]
+    if accept is not None:
+        ok, text = accept(fit.spec, current)
+        if not ok:
+            return text
+        checks.append(text)
+    return checks
 
 
 def _refine_jointly(spec, data, accepted):
@@ -151,7 +267,7 @@ def _refine_jointly(spec, data, accepted):
                     base = c2.apply(base, t2, e2.fit.values)
             feats = characterize(residual(data, base.frf(data.frequency_hz, list(data.channels))))
             fit = fit_candidate(cand, base, target, data, feats, start=eff.fit.values)
-            effects[i] = (cand, target, replace(eff, fit=fit))
+            effects[i] = (cand, target, replace(eff, fit=fit, at_acceptance=eff.at_acceptance or eff.fit))
     final = spec
     for cand, target, eff in effects:
         final = cand.apply(final, target, eff.fit.values)

@@ -66,8 +66,10 @@ def _from_u(p: ParameterSpec, u: float) -> float:
 
 
 def fit_candidate(candidate: Candidate, spec: LoopSpec, target: Target, data: FrfData,
-                  features: ResidualFeatures, *, start: Mapping[str, float] | None = None) -> FitResult:
-    """Fit ``candidate`` at ``target``: best of a few starts (``start`` first, if given)."""
+                  features: ResidualFeatures, *, start: Mapping[str, float] | None = None,
+                  only_start: bool = False) -> FitResult:
+    """Fit ``candidate`` at ``target``: best of a few starts (``start`` first, if given; alone if
+    ``only_start``, as for a refit on part of the data)."""
     params = candidate.parameters(spec, target, features)
     lower = np.array([_to_u(p, p.lower) for p in params])
     upper = np.array([_to_u(p, p.upper) for p in params])
@@ -82,6 +84,8 @@ def fit_candidate(candidate: Candidate, spec: LoopSpec, target: Target, data: Fr
     starts = list(itertools.islice(itertools.product(*[p.initial for p in params]), MAX_STARTS))
     if start:
         starts.insert(0, tuple(start[p.name] for p in params))
+        if only_start:
+            starts = starts[:1]
     for start in starts:
         u0 = np.clip(np.array([_to_u(p, v) for p, v in zip(params, start, strict=True)]), lower + 1e-9 * span,
                      upper - 1e-9 * span)

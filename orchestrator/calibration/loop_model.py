@@ -66,6 +66,18 @@ class ParameterChange:
 
 
 @dataclass(frozen=True)
+class Splice:
+    """A component spliced into connections: ``connections[j]`` now runs ``src -> in_(j+1)``,
+    ``out_(j+1) -> dst`` through ``component`` (an FMU of model ``kind``), placed just before ``before`` in the
+    Gauss-Seidel order. Recorded in :attr:`LoopSpec.changes` so the augmented SSP can be written."""
+
+    component: str
+    kind: str
+    connections: tuple[LinearConnection, ...]
+    before: str
+
+
+@dataclass(frozen=True)
 class LoopSpec:
     """Linear loop: components + connections + system inputs/outputs at a communication step."""
 
@@ -109,6 +121,29 @@ class LoopSpec:
         change = ParameterChange(component, parameter, old, value)
         return replace(self, components=comps, changes=self.changes + (change,))
 
+    def with_splice(self, component: ComponentModel, connections, *, inputs, outputs) -> LoopSpec:
+        """A new spec with ``component`` spliced into ``connections`` (channel ``j``: ``src -> inputs[j]``
+        with the connection's factor and offset, ``outputs[j] -> dst``).
+
+        In a Gauss-Seidel loop the component steps just before the first destination, so that the
+        destination reads, through it, exactly the value it read before: a pass-through component changes
+        nothing. (Under Jacobi a spliced component would add a communication step: not offered.)
+        """
+        connections = tuple(connections)
+        rerouted = set(connections)
+        conns = [c for c in self.connections if c not in rerouted]
+        for j, c in enumerate(connections):
+            conns.append(LinearConnection(c.src, (component.name, inputs[j]), c.factor, c.offset))
+            conns.append(LinearConnection((component.name, outputs[j]), c.dst))
+        dsts = {c.dst[0] for c in connections}
+        order = list(self.order)
+        before = next((n for n in order if n in dsts), connections[0].dst[0])
+        if order:
+            order.insert(order.index(before), component.name)
+        splice = Splice(component.name, component.kind, connections, before)
+        return replace(self, components=self.components + (component,), connections=tuple(conns),
+                       order=tuple(order), changes=self.changes + (splice,))
+
     def connections_from(self, component: str, variable: str | None = None) -> list[LinearConnection]:
         return [c for c in self.connections
                 if c.src[0] == component and (variable is None or c.src[1] == variable)]
@@ -118,13 +153,26 @@ class LoopSpec:
                 if c.dst[0] == component and (variable is None or c.dst[1] == variable)]
 
     def state_space(self):
-        """The closed loop as one discrete python-control state space, with the master's coupling delays."""
+        """The closed loop as one discrete python-control state space, with the master's coupling delays.
+
+        With a sampled component at a fraction of its period (``h = Ts / N``) the loop is N-periodic; this
+        is then its time-invariant average, whose FRF is the fundamental harmonic of the h-rate record
+        (:mod:`orchestrator.linear_system`); use :meth:`periodic_system` to simulate it, :meth:`poles`."""
+        return self.periodic_system().averaged()
+
+    def periodic_system(self):
+        """The closed loop as a :class:`~orchestrator.linear_system.PeriodicSystem` (period 1 when LTI)."""
         kw = dict(system_inputs={k: list(v) for k, v in self.system_inputs.items()},
-                  system_outputs=dict(self.system_outputs), step_size=self.step_size, ignore_offsets=True)
+                  system_outputs=dict(self.system_outputs), step_size=self.step_size, ignore_offsets=True,
+                  periodic=True)
         comps = [c.linear(self.step_size) for c in self.components]
         if self.algorithm == "jacobi":
             return interconnect_jacobi(comps, list(self.connections), **kw)
         return interconnect_gauss_seidel(comps, list(self.connections), order=list(self.order), **kw)
+
+    def poles(self) -> np.ndarray:
+        """Closed-loop poles as eigenvalues at the macro step (lifted over the period, principal roots)."""
+        return self.periodic_system().poles()
 
     def frf(self, frequency_hz: np.ndarray, channels: list[tuple[str, str]]) -> np.ndarray:
         """FRF of the loop for ``channels`` = [(system input, system output)]. Returns (n_f, n_ch)."""

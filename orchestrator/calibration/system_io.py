@@ -15,11 +15,14 @@ from xml.sax.saxutils import quoteattr
 import numpy as np
 from lxml import etree
 
-from orchestrator.calibration.loop_model import LoopSpec, ParameterChange
+from orchestrator.calibration.loop_model import LoopSpec, ParameterChange, Splice
 from orchestrator.calibration.residual import FrfData
 from orchestrator.errors import DatasetError, SspError
 
 SSD_NS = "http://ssp-standard.org/SSP1/SystemStructureDescription"
+SSC_NS = "http://ssp-standard.org/SSP1/SystemStructureCommon"
+RC_NS = "urn:rotorcosim"
+STEP_ANNOTATION = "org.rotorcosim.step"
 CALIBRATED_SSV = "calibrated.ssv"
 MIN_POINTS = 8
 
@@ -195,5 +198,87 @@ def write_augmented_system(system_ssd: Path, out_dir: Path, spec: LoopSpec, *, n
     for (comp, name) in list(values):
         values.update({(comp, k): v for k, v in COMPANIONS.get((kinds.get(comp), name), {}).items()})
     (out_dir / CALIBRATED_SSV).write_text(_ssv_text(values, note))
-    _bind_last(out_dir / Path(system_ssd).name)
+    ssd = out_dir / Path(system_ssd).name
+    splices = [ch for ch in spec.changes if isinstance(ch, Splice)]
+    if splices:
+        _write_splices(ssd, out_dir, splices, spec)
+    _bind_last(ssd)
     return out_dir
+
+
+def effect_fmu(kind: str, resources: Path) -> Path:
+    """``resources/<kind>.fmu``: the effect FMU of model ``kind``, built there if the folder lacks it."""
+    path = Path(resources) / f"{kind}.fmu"
+    if not path.is_file():
+        from fmus.build import build_fmu
+
+        path = build_fmu(f"effects.{kind}", resources)
+    return path
+
+
+def _write_splices(ssd: Path, out_dir: Path, splices, spec: LoopSpec) -> None:
+    """Add each spliced effect component to ``ssd``, reroute its connections and declare the GS order."""
+    ns = {"ssd": SSD_NS, "ssc": SSC_NS}
+    parser = etree.XMLParser(resolve_entities=False, no_network=True, remove_blank_text=False)
+    tree = etree.parse(str(ssd), parser)
+    system = tree.getroot().find(f"{{{SSD_NS}}}System")
+    elements = system.find(f"{{{SSD_NS}}}Elements")
+    connections = system.find(f"{{{SSD_NS}}}Connections")
+
+    def unit_of(comp: str, conn: str) -> str | None:
+        for c in elements.iterfind(f"ssd:Component[@name='{comp}']/ssd:Connectors/ssd:Connector", ns):
+            if c.get("name") == conn:
+                real = c.find("ssc:Real", ns)
+                return None if real is None else real.get("unit")
+        return None
+
+    for sp in splices:
+        fmu = effect_fmu(sp.kind, out_dir / "resources")
+        comp = etree.SubElement(elements, f"{{{SSD_NS}}}Component", name=sp.component,
+                                source=f"resources/{fmu.name}")
+        comp.text, comp.tail = "\n        ", "\n    "
+        block = etree.SubElement(comp, f"{{{SSD_NS}}}Connectors")
+        for j, c in enumerate(sp.connections):
+            unit = unit_of(*c.dst)
+            for name, kind in ((f"in_{j + 1}", "input"), (f"out_{j + 1}", "output")):
+                el = etree.SubElement(block, f"{{{SSD_NS}}}Connector", name=name, kind=kind)
+                real = etree.SubElement(el, f"{{{SSC_NS}}}Real")
+                if unit:
+                    real.set("unit", unit)
+            found = None
+            for el in connections.iterfind("ssd:Connection", ns):
+                if ((el.get("startElement"), el.get("startConnector")) == c.src
+                        and (el.get("endElement"), el.get("endConnector")) == c.dst):
+                    found = el
+                    break
+            if found is None:
+                raise SspError(f"{ssd}: no connection {c.src[0]}.{c.src[1]} -> {c.dst[0]}.{c.dst[1]} to splice "
+                               f"{sp.component} into")
+            found.set("endElement", sp.component)
+            found.set("endConnector", f"in_{j + 1}")
+            new = etree.Element(f"{{{SSD_NS}}}Connection", startElement=sp.component,
+                                startConnector=f"out_{j + 1}", endElement=c.dst[0], endConnector=c.dst[1])
+            found.addnext(new)
+            new.tail = found.tail
+    _declare_order(tree, spec)
+    tree.write(str(ssd), xml_declaration=True, encoding="UTF-8")
+
+
+def _declare_order(tree, spec: LoopSpec) -> None:
+    """Write the loop's Gauss-Seidel order into the SSD's rotorcosim step annotation (order="a b c"), so that
+    every spliced component steps just before the component it feeds, as the analytic model assumes."""
+    root = tree.getroot()
+    de = root.find(f"{{{SSD_NS}}}DefaultExperiment")
+    if de is None:
+        de = etree.SubElement(root, f"{{{SSD_NS}}}DefaultExperiment")
+    anns = de.find(f"{{{SSD_NS}}}Annotations")
+    if anns is None:
+        anns = etree.SubElement(de, f"{{{SSD_NS}}}Annotations")
+    step = None
+    for ann in anns.iterfind(f"{{{SSC_NS}}}Annotation"):
+        if ann.get("type") == STEP_ANNOTATION:
+            step = next((c for c in ann if isinstance(c.tag, str)), None)
+    if step is None:
+        ann = etree.SubElement(anns, f"{{{SSC_NS}}}Annotation", type=STEP_ANNOTATION)
+        step = etree.SubElement(ann, f"{{{RC_NS}}}Step", size=repr(spec.step_size), algorithm="gauss-seidel")
+    step.set("order", " ".join(spec.order))

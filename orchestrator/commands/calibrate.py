@@ -2,7 +2,7 @@
 
 Writes ``DIR/report.md`` (+ ``overlay.png``, ``residual.png``), ``DIR/calibration.json`` and the augmented
 system ``DIR/augmented/`` (the original system with ``calibrated.ssv`` bound), and prints the JSON of
-DATA_FORMATS.md with ``--json``.
+docs/data-formats.md with ``--json``.
 """
 
 from __future__ import annotations
@@ -10,6 +10,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+from orchestrator.checks import nonnegative_float, nonnegative_int, positive_float
 from orchestrator.commands._system_args import add_system_arguments, system_algorithm
 
 
@@ -22,14 +23,16 @@ def register(sub):
         "bounded regularized fit and the BIC, adds the best while the BIC improves, and writes the "
         "augmented system, a report and plots.",
     )
-    p.add_argument("system", help="SSP system (directory with SystemStructure.ssd, or the .ssd), or a PMB "
-                   "system.toml (examples/pmb_viscoelastic: unbalance-response datasets)")
-    p.add_argument("--data", required=True, help="measured dataset directory (DATA_FORMATS.md, kind frf)")
+    p.add_argument("system", help="SSP system (directory with SystemStructure.ssd, or the .ssd), a PMB "
+                   "system.toml (examples/pmb_viscoelastic: unbalance-response datasets), or an FE rotor "
+                   "file (kind = 'fe') with a modal dataset (FE model updating)")
+    p.add_argument("--data", required=True, help="measured dataset directory (docs/data-formats.md: kind frf or "
+                   "timeseries)")
     p.add_argument("--out", required=True, help="output directory for the report and the augmented system")
     add_system_arguments(p)
-    p.add_argument("--step", type=float, default=None, help="communication step [s] (default: the system's)")
-    p.add_argument("--max-effects", type=int, default=4, help="most effects to add (default 4)")
-    p.add_argument("--min-delta-bic", type=float, default=10.0,
+    p.add_argument("--step", type=positive_float, default=None, help="communication step [s] (default: the system's)")
+    p.add_argument("--max-effects", type=nonnegative_int, default=4, help="most effects to add (default 4)")
+    p.add_argument("--min-delta-bic", type=nonnegative_float, default=10.0,
                    help="BIC improvement an effect must bring to be added (default 10)")
     p.add_argument("--verify-experiment", metavar="EXP.toml", default=None,
                    help="also co-simulate this experiment on the augmented system and report its error "
@@ -48,6 +51,10 @@ def _units(system) -> dict[str, str]:
 
 
 def run(args) -> dict:
+    from orchestrator.calibration.modal.cli import is_rotor_file, run_modal
+
+    if is_rotor_file(args.system):  # an FE rotor file: modal updating (docs/data-formats.md, "Modal datasets")
+        return run_modal(args)
     if str(args.system).endswith(".toml"):
         return _run_pmb(args)
     from orchestrator.calibration.calibrate import calibrate
@@ -77,12 +84,22 @@ def run(args) -> dict:
         else:
             data = frf_data_from_dataset(dataset, step_size=step)
         spec = loop_from_system(system, step_size=step, algorithm=algorithm)
+        noise = None
+        if dataset.kind != "timeseries":
+            from orchestrator.calibration.noise import from_dataset
+
+            noise = from_dataset(data, averages=dataset.averages, noise_relative=dataset.noise_relative,
+                                 file=str(Path(dataset.path) / "dataset.toml"))
         ssd = Path(system.structure.file)
         system_io_inputs, system_io_outputs = system.inputs, system.outputs
     finally:
         system.close()
+    accept = None
+    if dataset.kind == "timeseries":
+        accept = _TimeDomainCheck(dataset, step, system_io_inputs, system_io_outputs)
     result = calibrate(spec, data, max_effects=args.max_effects, min_delta_bic=args.min_delta_bic,
-                       parallel=args.scheduler != "serial", scheduler=args.scheduler, progress=not args.json)
+                       parallel=args.scheduler != "serial", scheduler=args.scheduler, progress=not args.json,
+                       noise=noise, accept=accept)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     augmented = None
@@ -113,9 +130,14 @@ def run(args) -> dict:
             fh.write(f"## Re-run in co-simulation\n\n`{args.verify_experiment}` co-simulated on the augmented "
                      f"system with the real FMUs: error against the data {verified:.4g} (analytic model: "
                      f"{error_reloaded:.4g}). Its dataset: `{out / 'verification_dataset'}`.\n")
-    if dataset.kind == "timeseries":
-        _timeseries_section(out, spec, after_spec, dataset, step, system_io_inputs, system_io_outputs)
     extra = {"algorithm": algorithm}
+    if dataset.kind == "timeseries":
+        extra["time_domain_residual"] = _timeseries_section(out, spec, after_spec, dataset, step,
+                                                            system_io_inputs, system_io_outputs)
+    from orchestrator.calibration.report import verdict_section
+
+    with open(out / "report.md", "a") as fh:
+        fh.write(verdict_section(result))
     if verified is not None:
         extra["error_after_cosimulated"] = verified
     return _payload(result, out, augmented, error_reloaded, extra)
@@ -127,14 +149,16 @@ def _note(result, data_path) -> str:
 
 
 def _payload(result, out: Path, augmented, error_reloaded: float, extra: dict) -> dict:
-    """The JSON of DATA_FORMATS.md (+ extras), written to ``out/calibration.json``, with a human summary."""
+    """The JSON of docs/data-formats.md (+ extras), written to ``out/calibration.json``, with a human summary."""
     from orchestrator.calibration.report import result_json
 
     payload = result_json(result, augmented_system=None if augmented is None else str(augmented))
     payload.update(error_after_reloaded=error_reloaded, report=str(out / "report.md"), **extra)
+    payload["verdict"] = payload.pop("verdict")  # the conclusion stays the last entry
     (out / "calibration.json").write_text(json.dumps(payload, indent=2, default=float))
     found = ", ".join(f"{e['type']} ({e['target']})" for e in payload["effects"]) or "no effect found"
     payload["summary"] = (f"error {result.error_before:.4g} -> {result.error_after:.4g}: {found}\n"
+                          f"verdict: {payload['verdict']}\n"
                           f"report: {out / 'report.md'}" + (f"\naugmented system: {augmented}" if augmented else ""))
     return payload
 
@@ -161,9 +185,42 @@ def _verify(args, system_dir, data, out: Path, algorithm: str) -> float:
     return residual(data, H).error
 
 
-def _timeseries_section(out: Path, before, after, dataset, step, inputs, outputs) -> None:
-    """Append the time-domain residual (RMS and spectrum, before and after) to the report, with a plot."""
+class _TimeDomainCheck:
+    """The time-series path's extra test: an effect is accepted only if the time-domain residual falls.
+
+    The residual is the relative RMS over every file and output of the measured outputs minus the analytic
+    loop driven by the measured inputs (:func:`orchestrator.calibration.system_io.timeseries_residual`).
+    """
+
+    def __init__(self, dataset, step, inputs, outputs):
+        self.args = (dataset, step, inputs, outputs)
+        self._cache: dict[int, float] = {}
+
+    def total(self, spec) -> float:
+        import numpy as np
+
+        from orchestrator.calibration.system_io import timeseries_residual
+
+        key = id(spec)
+        if key not in self._cache:
+            dataset, step, inputs, outputs = self.args
+            res = timeseries_residual(spec, dataset, step_size=step, inputs=inputs, outputs=outputs)
+            self._cache[key] = float(np.sqrt(np.mean([r["relative_rms"] ** 2 for per in res.values()
+                                                      for r in per.values()])))
+        return self._cache[key]
+
+    def __call__(self, candidate, current) -> tuple[bool, str]:
+        before, after = self.total(current), self.total(candidate)
+        ok = after < before
+        return ok, (f"time-domain residual (relative RMS) {before:.4g} -> {after:.4g}"
+                    + ("" if ok else ": it does not fall"))
+
+
+def _timeseries_section(out: Path, before, after, dataset, step, inputs, outputs) -> dict:
+    """Append the time-domain residual (RMS and spectrum, before and after) to the report, with a plot;
+    return the totals ``{"relative_rms_before", "relative_rms_after"}``."""
     import matplotlib
+    import numpy as np
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -188,9 +245,13 @@ def _timeseries_section(out: Path, before, after, dataset, step, inputs, outputs
     fig.tight_layout()
     fig.savefig(out / "residual_spectrum.png", dpi=110)
     plt.close(fig)
-    lines += ["", "![residual spectrum](residual_spectrum.png)", ""]
+    tot = {k: float(np.sqrt(np.mean([r["relative_rms"] ** 2 for per in res.values() for r in per.values()])))
+           for k, res in (("relative_rms_before", res_b), ("relative_rms_after", res_a))}
+    lines += ["", f"Total relative RMS: {tot['relative_rms_before']:.4g} before, "
+              f"{tot['relative_rms_after']:.4g} after.", "", "![residual spectrum](residual_spectrum.png)", ""]
     with open(out / "report.md", "a") as fh:
         fh.write("\n".join(lines))
+    return tot
 
 
 def _run_pmb(args) -> dict:
@@ -222,4 +283,8 @@ def _run_pmb(args) -> dict:
     write_report(result, data, out, model_before=model.frf(data.frequency_hz, channels), model_after=after_H,
                  system=str(args.system), dataset=str(args.data),
                  augmented_system=None if augmented is None else f"{augmented} (parameter set 'calibrated')")
+    from orchestrator.calibration.report import verdict_section
+
+    with open(out / "report.md", "a") as fh:
+        fh.write(verdict_section(result))
     return _payload(result, out, augmented, residual(data, after_H).error, {"parameter_set": pset})

@@ -16,6 +16,8 @@ def _speeds(text: str) -> np.ndarray:
         raise DefinitionError(
             None, "--speeds-rpm", f"expected A:B:N (rpm, rpm, count), got {text!r}"
         ) from None
+    if not (np.isfinite(a) and np.isfinite(b)) or n > 100_000:
+        raise DefinitionError(None, "--speeds-rpm", f"need finite speeds and N <= 100000, got {text!r}")
     if n < 2 or not b > a >= 0:
         raise DefinitionError(None, "--speeds-rpm", f"need 0 <= A < B and N >= 2, got {text!r}")
     return np.linspace(a, b, n)
@@ -33,6 +35,8 @@ def register(sub):
 
 def run(args) -> dict:
     rpm = _speeds(args.speeds_rpm)
+    if args.n_modes <= 0:
+        raise DefinitionError(None, "--n-modes", f"must be >= 1, got {args.n_modes}")
     res = campbell(args.rotor, rpm * 2 * np.pi / 60, n_modes=args.n_modes)
     out = res.to_dict()
     out["rotor"] = args.rotor

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from orchestrator.checks import positive_int
 from orchestrator.commands._system_args import add_system_arguments, simulator_from_args
 
 
@@ -13,7 +14,7 @@ def register(sub):
         help="run a system-identification experiment in co-simulation and write a dataset + Bode plots",
         description="Runs the experiment file's excitation on the system's input connectors through the "
         "co-simulation master (independent runs in parallel through Dask) and writes the measured FRFs "
-        "(or unbalance response) as a dataset in the DATA_FORMATS.md format, plus bode.png.",
+        "(or unbalance response) as a dataset in the docs/data-formats.md format, plus bode.png.",
     )
     p.add_argument("system", help="SSP system: .ssp archive, directory with SystemStructure.ssd, or .ssd")
     p.add_argument("--experiment", required=True, help="experiment TOML file (docs/experiments.md)")
@@ -22,7 +23,8 @@ def register(sub):
     p.add_argument("--scheduler", default=None,
                    help="Dask scheduler address (default: a LocalCluster on this machine); 'serial' to run "
                    "in this process")
-    p.add_argument("--workers", type=int, default=None, help="LocalCluster worker processes (default: cores)")
+    p.add_argument("--workers", type=positive_int, default=None,
+                   help="LocalCluster worker processes (default: cores)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=run)
     return p

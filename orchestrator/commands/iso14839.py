@@ -11,7 +11,11 @@ from __future__ import annotations
 
 import numpy as np
 
+from orchestrator.checks import int_at_least, plot_file, positive_float
 from orchestrator.commands._system_args import add_system_arguments
+
+#: Fewest linear grid points accepted for --points.
+MIN_POINTS = 1000
 
 
 def register(sub):
@@ -19,7 +23,8 @@ def register(sub):
     p.add_argument("system", help="SSP system (directory, .ssd or .ssp)")
     add_system_arguments(p)
     p.add_argument(
-        "--step-size", type=float, default=None, help="communication step [s] (default: the system's declared step)"
+        "--step-size", type=positive_float, default=None,
+        help="communication step [s] (default: the system's declared step)",
     )
     p.add_argument(
         "--input",
@@ -29,7 +34,13 @@ def register(sub):
         dest="inputs",
         help="system input to grade (repeatable; default: every input driving a '*.exc' input)",
     )
-    p.add_argument("--points", type=int, default=12000, help="linear grid points up to Nyquist (default 12000)")
+    p.add_argument(
+        "--points",
+        type=int_at_least(MIN_POINTS),
+        default=12000,
+        help=f"linear grid points up to Nyquist (default 12000, at least {MIN_POINTS}: a coarser grid can step "
+        "over the peak of a lightly damped mode before the refinement around peaks sees it)",
+    )
     p.add_argument("--plot", default=None, metavar="FILE.png", help="write |S| per channel with the zone limits")
     p.set_defaults(func=run)
     return p
@@ -40,6 +51,8 @@ def run(args) -> dict:
     from orchestrator.analysis.loop import dominant_pole
     from orchestrator.ssp import parse_overrides
 
+    if args.plot is not None:
+        plot_file(args.plot, "--plot")  # before the work, not after it
     loop = system_loop(
         args.system,
         parameter_set=args.parameter_set,

@@ -22,6 +22,12 @@ def register(sub):
 
 
 def run(args) -> dict:
+    from fmus.errors import DefinitionError
+
+    if not math.isfinite(args.speed_rpm):
+        raise DefinitionError(None, "--speed-rpm", f"must be a finite speed, got {args.speed_rpm}")
+    if args.n_modes is not None and args.n_modes <= 0:
+        raise DefinitionError(None, "--n-modes", f"must be >= 1, got {args.n_modes}")
     res = modes(args.rotor, args.speed_rpm * 2 * math.pi / 60, n_modes=args.n_modes)
     out = res.to_dict()
     out["rotor"] = args.rotor

@@ -42,9 +42,16 @@ _REQUIRED = object()
 class SteppedSineSettings:
     """One frequency per run; settle, then correlate over an integer number of periods.
 
-    ``frequencies_hz`` [Hz]; a run settles for ``max(settle_cycles / f, settle_s)`` [s], then measures two
-    successive windows of ``measure_cycles`` periods each; the last one gives the estimate and the relative
-    change between them must stay below ``settle_tolerance`` (otherwise: not settled / unstable).
+    ``frequencies_hz`` [Hz]; a run settles for at least ``max(settle_cycles / f, settle_s)`` [s], then
+    measures two successive windows of ``measure_cycles`` periods each; the last one gives the estimate and
+    the relative change between them must stay below ``settle_tolerance`` (otherwise: not settled /
+    unstable).
+
+    ``settle = "auto"`` (default) lengthens the settle time per frequency to what the loop's own poles need
+    (:mod:`orchestrator.experiments.settling`, when the system has a linear model) and, if a run still fails
+    the settle check, doubles it up to ``max_extensions`` times, never beyond ``max_settle_s``; the settle
+    time used and whether the point settled are reported per point. ``settle = "fixed"`` keeps the rule
+    above and no extension.
     """
 
     frequencies_hz: np.ndarray
@@ -52,6 +59,9 @@ class SteppedSineSettings:
     settle_s: float = 0.0
     measure_cycles: int = 10
     settle_tolerance: float = 0.01
+    settle: str = "auto"
+    max_settle_s: float = 30.0
+    max_extensions: int = 2
 
 
 @dataclass(frozen=True)
@@ -344,6 +354,9 @@ def _stepped_sine(t: _Table) -> SteppedSineSettings:
         settle_s=t.number("settle_s", 0.0, nonnegative=True),
         measure_cycles=t.number("measure_cycles", 10, positive=True, integer=True),
         settle_tolerance=t.number("settle_tolerance", 0.01, positive=True),
+        settle=t.string("settle", "auto", choices=("auto", "fixed")),
+        max_settle_s=t.number("max_settle_s", 30.0, positive=True),
+        max_extensions=t.number("max_extensions", 2, nonnegative=True, integer=True),
     )
 
 

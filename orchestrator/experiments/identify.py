@@ -46,6 +46,20 @@ def identify(
         )
     except ExperimentIncomplete as exc:
         path = write_dataset(Path(out_dir), exc.partial, **meta)
+        _write_settling(Path(out_dir), exc.partial)
         exc.dataset = path
         raise
-    return result, write_dataset(Path(out_dir), result, **meta)
+    path = write_dataset(Path(out_dir), result, **meta)
+    _write_settling(Path(out_dir), result)
+    return result, path
+
+
+def _write_settling(out_dir: Path, result) -> None:
+    """``settling.csv`` beside the dataset: per stepped-sine point the settle time used and if it settled."""
+    rows = getattr(result, "settling", ())
+    if not rows:
+        return
+    lines = ["input,frequency_hz,settle_s,extensions,settled,last_change"]
+    lines += [f"{r['input']},{r['frequency_hz']:.9g},{r['settle_s']:.9g},{r['extensions']},"
+              f"{str(r['settled']).lower()},{r['last_change']:.6g}" for r in rows]
+    (out_dir / "settling.csv").write_text("\n".join(lines) + "\n")

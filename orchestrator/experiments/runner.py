@@ -7,6 +7,8 @@ Each kind module (``stepped_sine``, ``multisine``, ``chirp``, ``impact``, ``runu
 
 from __future__ import annotations
 
+import warnings
+from dataclasses import replace
 from functools import partial
 
 import numpy as np
@@ -14,7 +16,7 @@ import numpy as np
 from fmus.errors import RotorcosimError
 from orchestrator.errors import ExperimentError
 from orchestrator.experiments import chirp, impact, multisine, runup, stepped_sine
-from orchestrator.experiments.runs import Run, RunFailure
+from orchestrator.experiments.runs import NotSettled, Run, RunFailure
 from orchestrator.sweep import map_points
 
 __all__ = [
@@ -51,12 +53,15 @@ class ExperimentIncomplete(ExperimentError):
         self.partial = partial
 
 
-def _step_size(exp, step_size):
+def _step_size(exp, step_size, sim=None):
     h = step_size if step_size is not None else exp.step_size
     if h is None:
+        # The system's own declared step (its faithful coupling), when the experiment names none.
+        h = getattr(sim, "step_size", None)
+    if h is None:
         raise ExperimentError(
-            f"{exp.source or 'experiment'}: no step_size given (experiment.step_size or "
-            "the step_size argument)"
+            f"{exp.source or 'experiment'}: no step_size given (experiment.step_size, the step_size "
+            "argument, or a step declared by the system)"
         )
     if not (np.isfinite(h) and h > 0):
         raise ExperimentError(f"step_size must be a positive number of seconds, got {h!r}")
@@ -120,6 +125,18 @@ def signals(exp, step_size: float | None = None) -> list[dict[str, np.ndarray]]:
     return [mod.excite(exp, run, h) for run in mod.plan(exp, h)]
 
 
+def _settling_loop(exp, sim, h):
+    """The system's linear loop at ``h`` for the auto settle rule, or None (not asked for / no model)."""
+    if getattr(exp.settings, "settle", "fixed") != "auto" or not hasattr(sim, "linear_loop"):
+        return None
+    try:
+        return sim.linear_loop(h)
+    except RotorcosimError as exc:
+        warnings.warn(f"settle times from the settle_cycles/settle_s rule only: no linear model ({exc})",
+                      stacklevel=3)
+        return None
+
+
 def _reduce_or_fail(mod, exp, run, series, h):
     try:
         return mod.reduce(exp, run, series, h)
@@ -148,13 +165,36 @@ def analyse(exp, time_series, *, step_size: float | None = None):
 
 
 def _execute(exp, sim, h, run):
-    """One run on a worker: excite, simulate, reduce. Failures come back as :class:`RunFailure`."""
+    """One run on a worker: excite, simulate, reduce; ``(part, settling)``.
+
+    Failures come back as :class:`RunFailure`. A stepped-sine run that fails the settle check is run again
+    with its settle time doubled while the experiment allows (``stepped_sine.extended``); ``settling`` then
+    records the settle time used, the extensions and the last change (None for other kinds).
+    """
     mod = _KIND_MODULES[exp.kind]
-    try:
-        series = sim(mod.excite(exp, run, h), step_size=h, n_steps=run.n_steps, outputs=list(exp.outputs))
-    except RotorcosimError as exc:
-        return RunFailure(run.index, f"{run.label}: {exc}")
-    return _reduce_or_fail(mod, exp, run, series, h)
+    extensions = 0
+    while True:
+        try:
+            series = sim(mod.excite(exp, run, h), step_size=h, n_steps=run.n_steps, outputs=list(exp.outputs))
+        except RotorcosimError as exc:
+            return RunFailure(run.index, f"{run.label}: {exc}"), None
+        try:
+            part, change, settled = mod.reduce(exp, run, series, h), 0.0, True
+        except NotSettled as exc:
+            longer = None
+            if hasattr(mod, "extended") and not exc.growing and extensions < exp.settings.max_extensions:
+                longer = mod.extended(exp, run, h)
+            if longer is not None:
+                run, extensions = longer, extensions + 1
+                continue
+            reason = str(exc) if not extensions else f"{exc} (after {extensions} settle extensions)"
+            part, change, settled = RunFailure(run.index, reason), exc.change, False
+        except RotorcosimError as exc:
+            return RunFailure(run.index, str(exc)), None
+        if run.frequency_hz is None:
+            return part, None
+        return part, {"input": run.input, "frequency_hz": run.frequency_hz, "settle_s": run.settle_steps * h,
+                      "extensions": extensions, "settled": settled, "last_change": change}
 
 
 def run_experiment(
@@ -192,19 +232,26 @@ def run_experiment(
     ExperimentIncomplete
         Some runs failed; ``.partial`` holds what succeeded, marked incomplete.
     """
-    h = _step_size(exp, step_size)
+    h = _step_size(exp, step_size, sim)
     check_experiment(exp, step_size=h, nyquist_hz=nyquist_hz, simulator=sim)
     mod = _KIND_MODULES[exp.kind]
-    runs = mod.plan(exp, h)
-    parts = map_points(
+    loop = _settling_loop(exp, sim, h)
+    runs = mod.plan(exp, h, loop=loop) if loop is not None else mod.plan(exp, h)
+    outcomes = map_points(
         partial(_execute, exp, sim, h),
         runs,
         scheduler=scheduler,
         progress=progress,
         n_workers=n_workers,
         description=f"{exp.kind} runs",
+        bundles=getattr(sim, "bundles", ()),  # the system's folder travels to workers elsewhere
+        on_lost=lambda run, why: (RunFailure(run.index, f"{run.label}: {why}"), None),
     )
+    parts = [part for part, _ in outcomes]
     result = mod.combine(exp, runs, parts, h)
+    settling = tuple(info for _, info in outcomes if info is not None)
+    if settling:
+        result = replace(result, settling=settling)
     if not result.complete:
         raise ExperimentIncomplete(f"{exp.source or 'experiment'}: incomplete: {result.reason}", result)
     return result

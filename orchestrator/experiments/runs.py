@@ -13,7 +13,20 @@ import numpy as np
 
 from orchestrator.errors import ExperimentError
 
-__all__ = ["Run", "RunFailure", "check_series", "check_level_drift"]
+__all__ = ["Run", "RunFailure", "NotSettled", "check_series", "check_level_drift"]
+
+
+class NotSettled(ExperimentError):
+    """The response still changed between the two measurement windows; ``change`` is that change (relative).
+
+    ``growing``: the non-harmonic part grew from one window to the next (an unstable loop, which no longer
+    settle time cures).
+    """
+
+    def __init__(self, message: str, change: float, *, growing: bool = False):
+        super().__init__(message)
+        self.change = float(change)
+        self.growing = bool(growing)
 
 
 @dataclass(frozen=True)
@@ -30,12 +43,15 @@ class Run:
         Number of communication steps; the run has ``n_steps + 1`` samples at ``t_k = k * step_size``.
     frequency_hz : float or None
         Excitation frequency of a stepped-sine run [Hz].
+    settle_steps : int
+        Steps of the run spent settling before the measurement windows (stepped sine; 0 otherwise).
     """
 
     index: int
     input: str
     n_steps: int
     frequency_hz: float | None = None
+    settle_steps: int = 0
 
     @property
     def label(self) -> str:
@@ -88,6 +104,8 @@ def check_level_drift(
     step = np.abs(np.asarray(mean_last) - np.asarray(mean_first))
     drift = np.linalg.norm(np.maximum(step - allowance, 0.0))
     if drift > tolerance * scale:
+        # Not a NotSettled: a level running away looks smaller against its own growing mean in a longer
+        # run, so a longer settle would hide it rather than cure it.
         raise ExperimentError(
             f"{label}: response drifts, its mean level moves by {np.linalg.norm(step):.3g} between two "
             f"successive windows (more than {100 * tolerance:.3g} % of {scale:.3g}): unstable loop (e.g. an "

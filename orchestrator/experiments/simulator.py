@@ -84,6 +84,15 @@ class DiscreteLtiSimulator:
             **kw,
         )
 
+    def linear_loop(self, step_size: float):
+        """The model itself as a discrete ``control.StateSpace`` (for the experiments' settle-time rule)."""
+        import control
+
+        if not np.isclose(step_size, self.dt, rtol=1e-9, atol=0.0):
+            raise ExperimentError(f"step_size {step_size} s differs from the system sample time {self.dt} s")
+        return control.ss(self.A, self.B, self.C, self.D, self.dt, inputs=list(self.inputs),
+                          outputs=list(self.outputs))
+
     def __call__(self, inputs, *, step_size, n_steps, outputs):
         if not np.isclose(step_size, self.dt, rtol=1e-9, atol=0.0):
             raise ExperimentError(f"step_size {step_size} s differs from the system sample time {self.dt} s")

@@ -11,14 +11,16 @@ explains (from the fit residual) does not count.
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 
 from orchestrator.errors import ExperimentError
-from orchestrator.experiments.runs import Run, RunFailure, check_level_drift, check_series
+from orchestrator.experiments.runs import NotSettled, Run, RunFailure, check_level_drift, check_series
+from orchestrator.experiments.settling import settle_samples, transient_model
 from orchestrator.frf import FrfEstimate, harmonic_fit
 
-__all__ = ["result_frequencies_hz", "max_frequency_hz", "plan", "excite", "reduce", "combine"]
+__all__ = ["result_frequencies_hz", "max_frequency_hz", "plan", "extended", "excite", "reduce", "combine"]
 
 
 def max_frequency_hz(exp) -> float:
@@ -35,14 +37,40 @@ def _window(exp, f: float, h: float) -> tuple[int, int]:
     return settle, window
 
 
-def plan(exp, step_size: float) -> tuple[Run, ...]:
-    """One run per (input, frequency), inputs outermost."""
+def plan(exp, step_size: float, *, loop=None) -> tuple[Run, ...]:
+    """One run per (input, frequency), inputs outermost.
+
+    ``loop``: the system's discrete linear model at ``step_size`` (``control.StateSpace`` with named inputs
+    and outputs) for ``settle = "auto"``: each run then settles at least as long as the loop's poles need
+    (:func:`orchestrator.experiments.settling.settle_samples`, a quarter of ``settle_tolerance``), capped
+    at ``max_settle_s``.
+    """
+    s = exp.settings
     runs = []
+    model = None
     for inp in exp.inputs:
-        for f in exp.settings.frequencies_hz:
+        if loop is not None and s.settle == "auto":
+            model = transient_model(loop.A, loop.B, loop.C, loop.D, list(loop.input_labels).index(inp),
+                                    [list(loop.output_labels).index(o) for o in exp.outputs], like=model)
+        for f in s.frequencies_hz:
             settle, window = _window(exp, float(f), step_size)
-            runs.append(Run(len(runs), inp, settle + 2 * window - 1, float(f)))
+            if model is not None:
+                cap = math.ceil(s.max_settle_s / step_size)
+                need = settle_samples(model, float(f), step_size, window=window,
+                                      fraction=s.settle_tolerance / 4.0, max_samples=cap)
+                if need is not None:  # None: an unstable loop, which the run itself will report
+                    settle = max(settle, need)
+            runs.append(Run(len(runs), inp, settle + 2 * window - 1, float(f), settle))
     return tuple(runs)
+
+
+def extended(exp, run: Run, step_size: float) -> Run | None:
+    """The run with its settle time doubled, or None when that would pass ``max_settle_s``."""
+    s = exp.settings
+    settle = max(run.settle_steps, 1)
+    if s.settle != "auto" or (2 * settle) * step_size > s.max_settle_s * (1.0 + 1e-9):
+        return None
+    return replace(run, n_steps=run.n_steps + settle, settle_steps=2 * settle)
 
 
 def excite(exp, run: Run, step_size: float) -> dict[str, np.ndarray]:
@@ -79,10 +107,12 @@ def reduce(exp, run: Run, series: dict, step_size: float) -> tuple[np.ndarray, n
     res2 = np.sqrt((1.0 - coherence) * Y[n - w :].var(axis=0))
     r1, r2, norm = np.linalg.norm(res1), np.linalg.norm(res2), np.linalg.norm(Y2)
     if r2 > tol * norm and (r1 == 0 or abs(r2 / r1 - 1.0) > max(tol, 3.0 / np.sqrt(w))):
-        raise ExperimentError(
+        raise NotSettled(
             f"{run.label}: response not settled, the non-harmonic part changes from {r1:.3g} to {r2:.3g} rms "
             f"between two successive windows of {exp.settings.measure_cycles} periods: unstable loop, or "
-            "increase settle_cycles / settle_s"
+            "increase settle_cycles / settle_s",
+            abs(r2 / r1 - 1.0) if r1 else np.inf,
+            growing=r2 > r1,
         )
     m1, m2 = Y[n - 2 * w : n - w].mean(axis=0), Y[n - w :].mean(axis=0)
     check_level_drift(
@@ -99,10 +129,11 @@ def reduce(exp, run: Run, series: dict, step_size: float) -> tuple[np.ndarray, n
     excess = np.maximum(np.abs(Y2 - Y1) - 8.0 * res2 / np.sqrt(w), 0.0)
     change = np.linalg.norm(excess) / norm if norm > 0 else float(np.linalg.norm(excess) > 0)
     if change > tol:
-        raise ExperimentError(
+        raise NotSettled(
             f"{run.label}: response not settled, it changes by {100 * change:.3g} % between two successive "
             f"windows of {exp.settings.measure_cycles} periods (limit {100 * tol:.3g} %, beyond noise): "
-            "unstable loop, or increase settle_cycles / settle_s"
+            "unstable loop, or increase settle_cycles / settle_s / max_settle_s",
+            change,
         )
     return Y2 / U2, coherence
 

@@ -19,7 +19,9 @@ def truth_dataset(system_dir, out, truth: dict, *, noise=0.01, seed=0):
     """FRFs of the truth configuration of ``system_dir`` (exc -> sensor volts) with noise and a coherence gap."""
     system = load_system(system_dir, overrides=truth)
     try:
-        ss = loop_from_system(system, step_size=H, algorithm="gauss_seidel").state_space()
+        # At the system's declared step: the one ``calibrate`` models the data with.
+        ss = loop_from_system(system, step_size=system.structure.step_size or H,
+                              algorithm="gauss_seidel").state_space()
     finally:
         system.close()
     cols = [list(ss.input_labels).index(n) for n in ("exc_DE_x", "exc_NDE_x")]  # the V/V channels

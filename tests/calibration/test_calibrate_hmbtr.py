@@ -13,7 +13,7 @@ import json
 
 import numpy as np
 import pytest
-from _truth import H, truth_dataset
+from _truth import truth_dataset
 from numpy.testing import assert_allclose
 
 from orchestrator.cli import main
@@ -136,11 +136,12 @@ def test_timeseries_dataset_with_a_housing_mode_is_calibrated(hmbtr, tmp_path, c
     truth = {"rotor.pedestal.AMB_NDE.mass": 5.0, "rotor.pedestal.AMB_NDE.frequency_hz": 150.0,
              "rotor.pedestal.AMB_NDE.damping_ratio": 0.04}
     system = load_system(hmbtr, overrides=truth)
-    ss = loop_from_system(system, step_size=H, algorithm="gauss_seidel").state_space()
+    h = system.structure.step_size  # the records are sampled at the system's step
+    ss = loop_from_system(system, step_size=h, algorithm="gauss_seidel").state_space()
     system.close()
     rng = np.random.default_rng(7)
     n = 2 ** 15
-    t = np.arange(n) * H
+    t = np.arange(n) * h
     data = tmp_path / "data"
     data.mkdir()
     channels = []

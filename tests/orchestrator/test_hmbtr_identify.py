@@ -60,6 +60,10 @@ def test_plant_recovered_from_closed_loop_multisine_matches_open_loop_model(buil
     T = est.H[:, [est.outputs.index("y_DE_x"), est.outputs.index("y_NDE_x")]][
         :, :, [est.inputs.index("exc_DE_x"), est.inputs.index("exc_NDE_x")]]
     G = plant_from_closed_loop(T, -K)   # our law carries its restoring sign: u = K y + e
+    # In the loop the controller (stepped first) hands the amplifier, for the step from t_k, the command it
+    # computed from y(t_k); plant_loop's command inputs are Gauss-Seidel system inputs, handed for that step
+    # at their t_{k+1} value. The loop's plant is therefore plant_loop's one step later: z G.
+    G = G * np.exp(2j * np.pi * est.frequency_hz * 2e-4)[:, None, None]
     recovered = FrfEstimate(est.frequency_hz, G, est.coherence, ("exc_DE_x", "exc_NDE_x"),
                             ("y_DE_x", "y_NDE_x"), kind="recovered")
     plant = plant_loop(spec, "controller", commands={"exc_DE_x": "ch_1.u", "exc_NDE_x": "ch_2.u"},

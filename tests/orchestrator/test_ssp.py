@@ -96,7 +96,9 @@ def test_malformed_xml_reports_line(tmp_path):
 
 
 @pytest.mark.parametrize("fragment, message", [
-    ('<ssd:System name="inner"/>', r"nested ssd:System 'inner' is not supported"),
+    # Nested systems are flattened (tests/reliability/test_ssp2.py); their content follows the same rules.
+    ('<ssd:System name="inner"><ssd:Elements><ssd:SignalDictionaryReference name="d" dictionary="x"/>'
+     '</ssd:Elements></ssd:System>', r"SignalDictionaryReference is not supported"),
     ('<ssd:SignalDictionaryReference name="d" dictionary="x"/>',
      r"SignalDictionaryReference is not supported"),
 ])

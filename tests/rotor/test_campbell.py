@@ -1,7 +1,9 @@
-"""Campbell diagram: Ritz-basis solution against the full problem; critical speed of a symmetric
-Jeffcott-like rotor; forward/backward labels."""
+"""Campbell diagram: Ritz-basis solution against the full problem (also on ROSS's heavily damped
+compressor example); critical speed of a symmetric Jeffcott-like rotor; forward/backward labels; critical
+speeds that are genuine 1X resonances and do not move with the speed grid."""
 
 import numpy as np
+import pytest
 from numpy.testing import assert_allclose
 
 from fmus.rotor.assembly import assemble
@@ -73,3 +75,87 @@ def test_modes_in_ritz_basis_equal_full_solution_for_low_modes(shaft_builder):
     assert_allclose(fast.frequency_hz, full.frequency_hz[:10], rtol=1e-3)
     assert_allclose(fast.damping_ratio, full.damping_ratio[:10], rtol=1e-2, atol=1e-5)
     assert fast.whirl == full.whirl[:10]
+
+
+# --- ROSS's heavily damped compressor example (seals with damping ratios up to 0.35) -----------------
+
+RPM = np.pi / 30
+
+
+@pytest.fixture(scope="module")
+def compressor():
+    rs = pytest.importorskip("ross")
+    import warnings
+
+    from ross_convert import from_ross
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        return from_ross(rs.compressor_example())
+
+
+@pytest.mark.slow
+def test_ross_compressor_conversion_matches_ross_at_a_table_speed(compressor):
+    """The converted model is ROSS's: at 6000 rpm (a point of every bearing/seal table) the lowest 12
+    frequencies agree with ROSS's run_modal (ROSS interpolates its tables by spline, hence 1e-4)."""
+    import warnings
+
+    import ross as rs
+
+    from fmus.rotor.modal import modes
+
+    from fmus.rotor._threads import single_thread_blas
+
+    w = 6000 * RPM
+    with warnings.catch_warnings(), single_thread_blas():  # ROSS's threaded eig is 10x slower here
+        warnings.simplefilter("ignore")
+        theirs = rs.compressor_example().run_modal(speed=w, num_modes=40)
+    wd = np.sort(theirs.wd[theirs.wd > 1.0]) / (2 * np.pi)
+    assert_allclose(modes(compressor, w).frequency_hz[:12], wd[:12], rtol=1e-4)
+
+
+def test_ritz_modes_of_the_compressor_meet_the_documented_accuracy(compressor):
+    """The plain 60-mode Ritz solve was 0.8 % / 0.03 in damping ratio off on modes 9-12 here; the
+    residual-enlarged solve must be within 0.1 % (documented) and its error estimate must hold."""
+    from fmus.rotor.modal import modes
+
+    for rpm in (0.0, 2750.0, 9000.0):
+        w = rpm * RPM
+        full = modes(compressor, w)
+        fast = modes(compressor, w, n_modes=12)
+        assert_allclose(fast.frequency_hz, full.frequency_hz[:12], rtol=1e-3)
+        assert_allclose(fast.damping_ratio, full.damping_ratio[:12], atol=1e-3)
+        true = np.abs(fast.eigenvalues - full.eigenvalues[:12]) / np.abs(full.eigenvalues[:12])
+        assert true.max() < 1e-5  # the solver's tolerance, which its estimate claims
+
+
+def test_compressor_campbell_equals_full_solve_and_has_no_phantom_critical_speed(compressor):
+    """Each tracked mode equals a mode of the full solve (0.1 % in frequency, 1e-3 in damping ratio);
+    every critical speed is a genuine 1X resonance of a forward mode in the full solve (the plain Ritz
+    diagram with eigenvalue tracking had phantoms where a track jumped to an overdamped pair)."""
+    from fmus.rotor.modal import modes
+
+    speeds = np.array([0.0, 6000.0, 12000.0]) * RPM
+    ritz = campbell(compressor, speeds, n_modes=12)
+    assert np.nanmax(ritz.error_estimate) < 1e-5
+    for i, w in enumerate(speeds):
+        full = modes(compressor, w)
+        ok = np.isfinite(ritz.frequency_hz[i])
+        assert ok.sum() >= 10  # tracks without a mode at a speed are NaN
+        f = ritz.frequency_hz[i, ok]
+        j = np.argmin(np.abs(full.frequency_hz[None, :] - f[:, None]), axis=1)
+        assert_allclose(f, full.frequency_hz[j], rtol=1e-3)
+        assert_allclose(ritz.damping_ratio[i, ok], full.damping_ratio[j], atol=1e-3)
+    assert ritz.critical_speeds_rpm.size >= 1
+    for c in ritz.critical_speeds_rpm:
+        res = modes(compressor, c * RPM)
+        fw = res.frequency_hz[np.array(res.whirl) == "forward"]
+        assert np.min(np.abs(fw - c / 60)) < 1e-4 * c / 60
+
+
+def test_critical_speeds_do_not_move_with_the_speed_grid(compressor):
+    a = campbell(compressor, np.linspace(0, 12000, 25) * RPM, n_modes=12)
+    b = campbell(compressor, np.linspace(300, 12000, 17) * RPM, n_modes=12)
+    assert a.critical_speeds_rpm.size == b.critical_speeds_rpm.size >= 1
+    assert_allclose(a.critical_speeds_rpm, b.critical_speeds_rpm, rtol=1e-4)
+    assert_allclose(a.backward_crossings_rpm, b.backward_crossings_rpm, rtol=1e-4)

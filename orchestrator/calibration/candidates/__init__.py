@@ -6,7 +6,8 @@ A candidate is a subclass of :class:`Candidate` decorated with :func:`register`.
 - ``changes``: which parameter or component it changes, in words (shown in the report);
 - ``targets(spec)``: where in a loop it can apply (found by parameter *tags*, never by component names);
 - ``parameters(spec, target, features)``: its free parameters with bounds and starting values;
-- ``apply(spec, target, values)``: the edited :class:`~orchestrator.calibration.loop_model.LoopSpec`.
+- ``apply(spec, target, values)``: the edited :class:`~orchestrator.calibration.loop_model.LoopSpec`;
+- optionally ``implausible(spec, target, values, data)``: why fitted values are not credible (or None).
 
 Adding an effect is adding a module here; nothing else changes. Nothing in a candidate may know which
 effect a dataset contains: starting values come from the residual's features and the nominal model.
@@ -61,6 +62,13 @@ class Candidate:
 
     def apply(self, spec: LoopSpec, target: Target, values: Mapping[str, float]) -> LoopSpec:
         raise NotImplementedError
+
+    def implausible(self, spec: LoopSpec, target: Target, values: Mapping[str, float], data) -> str | None:
+        """Why these fitted values are not physically credible for this data (one line), or None.
+
+        ``data`` is the :class:`~orchestrator.calibration.residual.FrfData` fitted (its band, coherence).
+        """
+        return None
 
     def physical(self, spec: LoopSpec, target: Target, values: Mapping[str, float]) -> dict[str, float]:
         """The fitted values as the user reads them (signed, in the model's own parameters)."""

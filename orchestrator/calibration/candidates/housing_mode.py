@@ -3,9 +3,18 @@
 The component that owns the bearing declares dormant pedestal parameters ``<prefix>.mass``
 [kg], ``<prefix>.frequency_hz`` [Hz] and ``<prefix>.damping_ratio`` [1] under the tag ``pedestal@<station>``;
 a mass of zero means a rigid housing. Starting frequencies are the residual's poles and peaks.
+
+Plausibility: a housing heavier than :data:`MAX_MASS_RATIO` times the rotor's modal mass at the bearing
+(metadata ``rotor_mass``), a mode outside the measured band, or a mode where the mean coherence is below
+:data:`MIN_COHERENCE` is not credible: a stand-in for something else, or a fit of noise.
 """
 
+import numpy as np
+
 from orchestrator.calibration.candidates import Candidate, ParameterSpec, Target, register
+
+MAX_MASS_RATIO = 20.0
+MIN_COHERENCE = 0.5
 
 
 @register
@@ -29,6 +38,23 @@ class HousingMode(Candidate):
             ParameterSpec("mass", "kg", (mass_ref,), 1e-3 * mass_ref, 1e3 * mass_ref),
             ParameterSpec("damping_ratio", "1", (0.05,), 1e-3, 0.5),
         ]
+
+    def implausible(self, spec, target, values, data):
+        m_ref = float(spec.component(target.data["component"]).metadata.get("rotor_mass", 10.0))
+        fn, mass, zeta = values["frequency_hz"], values["mass"], values["damping_ratio"]
+        if mass > MAX_MASS_RATIO * m_ref:
+            return (f"housing mass {mass:.4g} kg exceeds {MAX_MASS_RATIO:g} times the rotor's modal mass at the "
+                    f"bearing ({m_ref:.3g} kg)")
+        f = data.frequency_hz
+        if not f.min() <= fn <= f.max():
+            return f"mode at {fn:.4g} Hz outside the measured band {f.min():.4g}-{f.max():.4g} Hz"
+        near = np.abs(f / fn - 1.0) <= max(0.03, 2.0 * zeta)
+        if not near.any():
+            near = np.abs(f - fn) == np.abs(f - fn).min()
+        g2 = float(np.mean(data.coherence[near]))
+        if g2 < MIN_COHERENCE:
+            return f"mode at {fn:.4g} Hz where the coherence is poor (mean {g2:.2f} < {MIN_COHERENCE})"
+        return None
 
     def apply(self, spec, target, values):
         comp, prefix = target.data["component"], target.data["prefix"]

@@ -1,0 +1,1 @@
+"""Two-channel first-order lag effect FMU (see :mod:`fmus.effects`)."""

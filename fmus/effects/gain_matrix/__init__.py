@@ -1,0 +1,1 @@
+"""Two-channel gain matrix effect FMU (see :mod:`fmus.effects`)."""

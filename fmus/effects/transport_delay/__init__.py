@@ -1,0 +1,1 @@
+"""Two-channel transport delay effect FMU (see :mod:`fmus.effects`)."""

@@ -1,0 +1,409 @@
+"""Exact sampled-data model of a continuous plant under a digital controller: the physically timed loop.
+
+This is the *reference* the co-simulation is checked against (``rotorcosim check-coupling``). It knows
+nothing of communication steps or coupling schemes: the plant is continuous, the controller samples at
+``t_k = t0 + k Ts`` and its command reaches the plant through a zero-order hold after a delay ``D``.
+
+Model
+-----
+Continuous plant (state ``x`` (n,), analog commands ``a`` (n_a,), continuous system inputs ``q`` (n_q,))::
+
+    x' = A x + Ba a + Bq q
+    r  = Cr x + Drq q             sampled inputs (what the ADC reads, and digital system inputs)
+    z  = Cz x + Dza a + Dzq q     system outputs (continuous)
+
+``r`` must not depend on ``a`` directly (a sample taken at the instant the hold jumps is undefined).
+
+Digital controller at period ``Ts`` (state ``xc`` (m,), commands ``c_k`` (n_a,))::
+
+    c_k      = Cd xc_k + Dd r(t_k)
+    xc_{k+1} = Ad xc_k + Bd r(t_k)
+
+Hold and delay: the analog command is ``a(s) = c_k`` for ``s`` in ``[t_k + D, t_{k+1} + D)``, ``a = 0``
+before ``t_0 + D``. With ``D = n Ts + delta`` (integer ``n >= 0``, ``0 <= delta < Ts``) the interval
+``[t_k, t_{k+1})`` sees ``c_{k-n-1}`` for its first ``delta`` seconds and ``c_{k-n}`` for the rest.
+
+Lifted model (exact for any ``D >= 0``: the delay splits the hold interval, as in the modified z-transform).
+State ``S_k = [x(t_k), xc_k, c_{k-1}, ..., c_{k-L}]`` with ``L = n + 1`` if ``delta > 0`` else ``n``::
+
+    x(t_{k+1}) = Phi x(t_k) + Gamma1 c_{k-n-1} + Gamma0 c_{k-n} + (input term)
+    Phi = e^{A Ts},  Gamma0 = int_0^{Ts-delta} e^{A s} ds Ba,  Gamma1 = e^{A (Ts-delta)} int_0^delta e^{A s} ds Ba
+
+The closed-loop poles are the eigenvalues ``z`` of the lifted matrix (continuous equivalents
+``s = ln(z) / Ts``).
+
+Frequency response (what :func:`frequency_response` returns): for a system input ``q(t) = Q e^{j w t}``,
+the *fundamental harmonic* (the component at ``w``) of the continuous output ``z(t)`` in steady state.
+
+Held system inputs. A co-simulation master defines a system input at its communication points only: it sets
+``q(t_n)`` at ``t_n = n h`` and the components see that value over the whole step ``[t_n, t_n + h)``.
+The input the plant receives is therefore the zero-order hold ``q_h(t) = q(t_n)`` on the ``h`` grid, and
+the reference models exactly that (``SampledDataLoop.input_hold = h``; ``h = 0`` is the continuous input
+``q_h = q``). With a controller, ``h = Ts / N`` (integer ``N >= 1``, so every sample instant ``t_k`` is a
+communication point). For ``q = Q e^{j w t}``::
+
+    q_h(t) = Q e^{j w t} g(t),    g(t) = e^{-j w (t - t_n)} on [t_n, t_n + h)   (g periodic, period h)
+
+so ``q_h`` has the component ``Q H_h(w)`` at ``w``, ``H_h(w) = mean(g) = (1 - e^{-j w h}) / (j w h)``,
+and aliases at ``w + 2 pi m / h`` (``m != 0``). Three consequences:
+
+* the sampled path is unchanged: the ADC reads ``q_h(t_k) = q(t_k)`` (``t_k`` is a step start);
+* the continuous path gets the hold factor: ``Bq`` and ``Dzq`` act on ``Q H_h(w)`` in the output's
+  fundamental (the aliases of ``q_h`` leave the LTI plant at their own frequencies, not at ``w``);
+* the sampled feedback sees the *whole* held input, aliases included (they fold onto ``w`` at the
+  sampler), so the lifted input term integrates ``q_h`` exactly rather than using ``H_h``::
+
+    Gamma_q(w) = sum_{i=0}^{N-1} e^{j w i h} e^{A (N-1-i) h} Gamma_h,    Gamma_h = int_0^h e^{A s} ds Bq
+
+  (``x(t_{k+1})`` gets ``Gamma_q(w) Q e^{j w t_k}``; ``Gamma_q -> e^{j w Ts} int_0^Ts e^{(A - j w I) u} du
+  Bq``, the continuous input's term, as ``h -> 0``).
+
+A system input that reaches only ``r`` (a *digital* input, e.g. the controller's excitation, added to the
+command at the sample) is thus the same held or not.
+
+With ``S_k = S e^{j w t_k}``, ``c_k = C e^{j w t_k}`` and ``z = e^{j w Ts}``::
+
+    (z I - A_lift) S = B_lift(w) Q,         C = K_lift S + Dd Drq Q
+
+(``B_lift(w)`` is the frequency-independent digital part plus ``Gamma_q(w)`` in the plant rows).
+The held, delayed command ``a(t)`` has at ``w`` the component (the ZOH and delay factor)::
+
+    a_w = C (1 - e^{-j w Ts}) / (j w Ts) e^{-j w D}
+
+(the other harmonics, at ``w + 2 pi i / Ts``, are aliases and excluded by definition), and the plant, being
+LTI, answers at ``w`` with ``X = (j w I - A)^-1 (Ba a_w + Bq H_h Q)``, ``Z = Cz X + Dza a_w + Dzq H_h Q``.
+A digital system input thus gets the sampled-data formula ``P(jw) ZOH(jw) e^{-jwD} (sampled loop)``; a
+continuous input (an external force) gets its held continuous path ``Cz (jwI - A)^-1 Bq H_h(w)`` plus the
+sampled feedback it causes.
+
+The digital command response ``C / Q`` (:func:`command_response`, at the sample instants) gives the input
+sensitivity of an injection point: the transfer from an excitation added to the command to that command.
+
+Without a controller (``m = n_a = 0``) the loop is the continuous plant: poles ``eig(A)``, FRF
+``(Cz (jwI - A)^-1 Bq + Dzq) H_h(w)`` (any ``h >= 0``). Holding an input changes no pole.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+from scipy.linalg import expm
+
+
+@dataclass(frozen=True)
+class ContinuousPlant:
+    """The continuous part of the loop (module docstring for the equations).
+
+    Attributes
+    ----------
+    A : (n, n) ndarray
+    Ba : (n, n_a) ndarray
+        Analog command inputs (the held, delayed controller commands).
+    Bq : (n, n_q) ndarray
+        Continuous system inputs.
+    Cr, Drq : (n_r, n), (n_r, n_q) ndarray
+        Sampled inputs of the controller.
+    Cz, Dza, Dzq : (n_z, n), (n_z, n_a), (n_z, n_q) ndarray
+        System outputs.
+    commands, sampled, inputs, outputs : tuple of str
+        Names of ``a``, ``r``, ``q``, ``z``.
+    """
+
+    A: np.ndarray
+    Ba: np.ndarray
+    Bq: np.ndarray
+    Cr: np.ndarray
+    Drq: np.ndarray
+    Cz: np.ndarray
+    Dza: np.ndarray
+    Dzq: np.ndarray
+    commands: tuple[str, ...] = ()
+    sampled: tuple[str, ...] = ()
+    inputs: tuple[str, ...] = ()
+    outputs: tuple[str, ...] = ()
+
+
+@dataclass(frozen=True)
+class DigitalController:
+    """``c_k = Cd xc_k + Dd r_k``, ``xc_{k+1} = Ad xc_k + Bd r_k`` at period ``Ts`` [s], delay ``D`` [s].
+
+    ``Ad`` (m, m), ``Bd`` (m, n_r), ``Cd`` (n_a, m), ``Dd`` (n_a, n_r).
+    """
+
+    Ad: np.ndarray
+    Bd: np.ndarray
+    Cd: np.ndarray
+    Dd: np.ndarray
+    Ts: float
+    delay: float = 0.0
+
+
+@dataclass(frozen=True)
+class SampledDataLoop:
+    """A continuous plant closed by one digital controller (or none: ``controller=None``).
+
+    ``input_hold`` [s] is the step ``h`` over which the system inputs are held (the master's macro step:
+    module docstring); 0 means continuous inputs. With a controller it must be ``Ts / N``, integer ``N``.
+    """
+
+    plant: ContinuousPlant
+    controller: DigitalController | None = None
+    metadata: dict = field(default_factory=dict)
+    input_hold: float = 0.0
+
+    def __post_init__(self):
+        h = self.input_hold
+        if not (np.isfinite(h) and h >= 0):
+            raise ValueError(f"input_hold must be a finite number >= 0 s, got {h!r}")
+        if h > 0 and self.controller is not None:
+            _hold_divisor(h, self.controller.Ts)
+
+    @property
+    def sample_period(self) -> float | None:
+        return None if self.controller is None else self.controller.Ts
+
+    def held(self, h: float) -> SampledDataLoop:
+        """The same loop with its system inputs held over steps of ``h`` [s] (``0``: continuous)."""
+        return replace(self, input_hold=float(h))
+
+
+def _hold_divisor(h: float, Ts: float) -> int:
+    """``N = Ts / h``, refused unless an integer >= 1 (to 1e-9)."""
+    n = Ts / h
+    if round(n) < 1 or abs(n - round(n)) > 1e-9 * max(n, 1.0):
+        raise ValueError(f"input hold {h:g} s does not divide the controller period {Ts:g} s; "
+                         "use h = Ts / N with an integer N")
+    return int(round(n))
+
+
+def _zoh(A: np.ndarray, B: np.ndarray, tau: float) -> tuple[np.ndarray, np.ndarray]:
+    """``(e^{A tau}, int_0^tau e^{A s} ds B)`` from one exponential of ``[[A, B], [0, 0]] tau`` (Van Loan:
+    exact also for singular ``A``, the free rotor's rigid-body modes)."""
+    n, m = B.shape
+    M = np.zeros((n + m, n + m), dtype=np.result_type(A, B))
+    M[:n, :n], M[:n, n:] = A * tau, B * tau
+    E = expm(M)
+    return E[:n, :n], E[:n, n:]
+
+
+def _split_delay(delay: float, Ts: float) -> tuple[int, float]:
+    """``D = n Ts + delta`` with ``0 <= delta < Ts``; ``delta`` below 1e-9 Ts (rounding) counts as 0."""
+    if not np.isfinite(delay) or delay < 0:
+        raise ValueError(f"delay must be a finite number >= 0 s, got {delay!r}")
+    ratio = delay / Ts
+    n = int(np.floor(ratio + 1e-9))
+    delta = delay - n * Ts
+    if delta < 1e-9 * Ts:
+        delta = 0.0
+    return n, delta
+
+
+@dataclass(frozen=True)
+class LiftedModel:
+    """The lifted closed loop at the sample instants (module docstring).
+
+    Attributes
+    ----------
+    A : (N, N) ndarray
+        ``S_{k+1} = A S_k`` without inputs.
+    K : (n_a, N) ndarray
+        ``c_k = K S_k + Kq q(t_k)``.
+    Kq : (n_a, n_q) ndarray
+    B_digital : (N, n_q) ndarray
+        Lifted input matrix of ``q(t_k)`` through the sampled inputs (frequency independent part).
+    n_plant, n_ctrl, n_hist : int
+        Sizes of the blocks of ``S``.
+    n_delay : int
+        ``n`` of ``D = n Ts + delta``; the command acting over the second part of the interval is
+        ``c_{k-n}``.
+    Gamma0 : (n, n_a) ndarray
+        Hold integral of the second part (the one that uses ``c_{k-n}``).
+    """
+
+    A: np.ndarray
+    K: np.ndarray
+    Kq: np.ndarray
+    B_digital: np.ndarray
+    n_plant: int
+    n_ctrl: int
+    n_hist: int
+    n_delay: int
+    Gamma0: np.ndarray
+
+
+def lift(loop: SampledDataLoop) -> LiftedModel:
+    """The lifted model of ``loop`` at its controller period (module docstring)."""
+    p, c = loop.plant, loop.controller
+    if c is None:
+        raise ValueError("lift needs a digital controller")
+    A, Ba = np.asarray(p.A, float), np.asarray(p.Ba, float)
+    n, na, m = A.shape[0], Ba.shape[1], c.Ad.shape[0]
+    nq = p.Bq.shape[1]
+    Ts = float(c.Ts)
+    nd, delta = _split_delay(float(c.delay), Ts)
+    L = nd + 1 if delta > 0 else nd
+    N = n + m + L * na
+    # Second part of the interval [t_k + delta, t_{k+1}) and first part [t_k, t_k + delta).
+    E_rest, G0 = _zoh(A, Ba, Ts - delta)
+    if delta > 0:
+        _, G_first = _zoh(A, Ba, delta)
+        G1 = E_rest @ G_first
+    else:
+        G1 = np.zeros_like(G0)
+    Phi = expm(A * Ts)
+
+    xs, cs = slice(0, n), slice(n, n + m)
+
+    def hs(j):  # slot of c_{k-j}, j = 1..L
+        return slice(n + m + (j - 1) * na, n + m + j * na)
+
+    K = np.zeros((na, N))
+    K[:, xs] = c.Dd @ p.Cr
+    K[:, cs] = c.Cd
+    Kq = c.Dd @ p.Drq
+    # c_{k-n} as a row operator on S (and on q for n = 0).
+    if nd == 0:
+        C_now, C_now_q = K, Kq
+    else:
+        C_now = np.zeros((na, N))
+        C_now[:, hs(nd)] = np.eye(na)
+        C_now_q = np.zeros((na, nq))
+    Al = np.zeros((N, N))
+    Bl = np.zeros((N, nq))
+    Al[xs, xs] = Phi
+    Al[xs] += G0 @ C_now
+    Bl[xs] += G0 @ C_now_q
+    if delta > 0:
+        Al[xs, hs(nd + 1)] += G1
+    Al[cs, xs] = c.Bd @ p.Cr
+    Al[cs, cs] = c.Ad
+    Bl[cs] = c.Bd @ p.Drq
+    if L:
+        Al[hs(1)] = K
+        Bl[hs(1)] = Kq
+        for j in range(2, L + 1):
+            Al[hs(j), hs(j - 1)] = np.eye(na)
+    return LiftedModel(Al, K, Kq, Bl, n, m, L * na, nd, G0)
+
+
+def poles(loop: SampledDataLoop) -> np.ndarray:
+    """Closed-loop poles: ``z`` (lifted, at ``Ts``) for a sampled loop, ``s`` [rad/s] for a continuous one."""
+    if loop.controller is None:
+        return np.linalg.eigvals(loop.plant.A)
+    return np.linalg.eigvals(lift(loop).A)
+
+
+def continuous_poles(loop: SampledDataLoop, *, min_abs_z: float = 1e-9) -> np.ndarray:
+    """Poles as continuous equivalents ``s`` [rad/s] (``ln(z) / Ts``); poles ``|z| < min_abs_z`` (the pure
+    shift registers of a delay, ``s = -inf``) are left out."""
+    lam = poles(loop)
+    if loop.controller is None:
+        return lam
+    lam = lam[np.abs(lam) >= min_abs_z]
+    return np.log(lam.astype(complex)) / loop.controller.Ts
+
+
+def spectral_radius(loop: SampledDataLoop) -> float:
+    """``max |z|`` of the lifted loop (> 1: unstable); for a continuous loop ``exp(max Re(s) Ts)`` is not
+    defined, so the largest real part [1/s] is returned instead."""
+    lam = poles(loop)
+    if loop.controller is None:
+        return float(lam.real.max())
+    return float(np.abs(lam).max())
+
+
+def _input_integral(A: np.ndarray, Bq: np.ndarray, w: float, Ts: float, hold: float = 0.0) -> np.ndarray:
+    """``Gamma_q(w)`` (module docstring): the effect on ``x(t_{k+1})`` of the input over ``[t_k, t_{k+1})``
+    per ``Q e^{j w t_k}``; continuous (``hold = 0``): ``e^{j w Ts} int_0^Ts e^{(A - j w I) u} du Bq``;
+    held over ``h = Ts / N``: ``sum_i e^{j w i h} e^{A (N-1-i) h} Gamma_h`` (Horner over the N steps)."""
+    if hold > 0:
+        N = _hold_divisor(hold, Ts)
+        E, Gh = _zoh(A, Bq, hold)
+        G = np.zeros(Gh.shape, dtype=complex)
+        for i in range(N):
+            G = E @ G + np.exp(1j * w * i * hold) * Gh
+        return G
+    n = A.shape[0]
+    _, G = _zoh(A - 1j * w * np.eye(n), Bq.astype(complex), Ts)
+    return np.exp(1j * w * Ts) * G
+
+
+def _hold_factor(w: np.ndarray, Ts: float, delay: float = 0.0) -> np.ndarray:
+    """``(1 - e^{-j w Ts}) / (j w Ts) e^{-j w D}``; 1 at ``w = 0`` (and for ``Ts = 0``: no hold)."""
+    w = np.asarray(w, dtype=float)
+    x = w * Ts
+    out = np.ones_like(w, dtype=complex)
+    nz = np.abs(x) > 1e-12
+    out[nz] = -np.expm1(-1j * x[nz]) / (1j * x[nz])  # expm1: no cancellation for small w Ts
+    return out * np.exp(-1j * w * delay)
+
+
+def _command_phasors(loop: SampledDataLoop, lifted: LiftedModel, w: float) -> np.ndarray:
+    """``C`` (n_a, n_q): command phasor per unit phasor of each system input at ``w`` [rad/s]."""
+    p, c = loop.plant, loop.controller
+    Ts = c.Ts
+    Bl = lifted.B_digital.astype(complex)
+    if np.any(p.Bq):
+        Gq = _input_integral(np.asarray(p.A, float), np.asarray(p.Bq, float), w, Ts, loop.input_hold)
+        Bl = Bl.copy()
+        Bl[:lifted.n_plant] += Gq
+    z = np.exp(1j * w * Ts)
+    N = lifted.A.shape[0]
+    S = np.linalg.solve(z * np.eye(N) - lifted.A, Bl)
+    return lifted.K @ S + lifted.Kq
+
+
+def command_response(loop: SampledDataLoop, frequency_hz) -> np.ndarray:
+    """Digital command response ``c_k / q`` (n_f, n_a, n_q) at the sample instants, for ``q = Q e^{jwt}``.
+
+    For an excitation added to a command at the sample, its diagonal element is that channel's input
+    sensitivity (``c = w + e``: with the loop closed, ``c / e``).
+    """
+    if loop.controller is None:
+        raise ValueError("a loop without a controller has no commands")
+    lifted = lift(loop)
+    f = np.atleast_1d(np.asarray(frequency_hz, dtype=float))
+    return np.stack([_command_phasors(loop, lifted, 2 * np.pi * fk) for fk in f])
+
+
+def frequency_response(loop: SampledDataLoop, frequency_hz) -> np.ndarray:
+    """FRF (n_f, n_z, n_q) from each system input to the fundamental harmonic of each continuous output.
+
+    ``frequency_hz`` must be > 0 (the plant may have rigid-body poles at ``s = 0``) and away from the
+    plant's undamped poles and from the lifted loop's poles on the unit circle.
+    """
+    p, c = loop.plant, loop.controller
+    f = np.atleast_1d(np.asarray(frequency_hz, dtype=float))
+    if np.any(f <= 0):
+        raise ValueError("frequencies must be > 0 Hz")
+    A = np.asarray(p.A, float)
+    n = A.shape[0]
+    lifted = lift(loop) if c is not None else None
+    out = np.empty((len(f), p.Cz.shape[0], p.Bq.shape[1]), dtype=complex)
+    # Fundamental of the held system inputs (1 for continuous ones): module docstring.
+    held = _hold_factor(2 * np.pi * f, loop.input_hold)
+    for i, fk in enumerate(f):
+        w = 2 * np.pi * fk
+        if c is not None:
+            a_w = _command_phasors(loop, lifted, w) * _hold_factor(np.array([w]), c.Ts, c.delay)[0]
+        else:
+            a_w = np.zeros((p.Ba.shape[1], p.Bq.shape[1]), dtype=complex)
+        X = np.linalg.solve(1j * w * np.eye(n) - A, p.Ba @ a_w + p.Bq * held[i])
+        out[i] = p.Cz @ X + p.Dza @ a_w + p.Dzq * held[i]
+    return out
+
+
+def digital_response(loop: SampledDataLoop, frequency_hz, inputs: list[int]) -> np.ndarray:
+    """:func:`command_response` for system inputs that enter only digitally (through ``Drq``, not ``Bq``),
+    batched over frequencies: (n_f, n_a, len(inputs)). Used for sensitivity grids of thousands of points."""
+    p = loop.plant
+    if np.any(p.Bq[:, inputs]):
+        raise ValueError("digital_response: an input reaches the continuous plant; use command_response")
+    lifted = lift(loop)
+    f = np.atleast_1d(np.asarray(frequency_hz, dtype=float))
+    z = np.exp(1j * 2 * np.pi * f * loop.controller.Ts)
+    N = lifted.A.shape[0]
+    M = z[:, None, None] * np.eye(N) - lifted.A
+    S = np.linalg.solve(M, np.broadcast_to(lifted.B_digital[:, inputs].astype(complex), (len(f), N, len(inputs))))
+    return lifted.K @ S + lifted.Kq[:, inputs]
