@@ -6,6 +6,21 @@ frequency response at the communication step, and its poles as continuous equiva
 physics side is the sampled-data reference (:mod:`orchestrator.reference`): continuous plant, exact
 sampling, hold and delay, none of the co-simulation's coupling code.
 
+System inputs (external forces, base motion, excitations) are defined by the master at its communication
+points only, and the master defines how they are applied: Jacobi holds ``q(t_n)`` over
+``[t_n, t_{n+1})``, Gauss-Seidel ``q(t_{n+1})`` (it sets the system inputs of ``t_{n+1}`` before the
+components step). That is a property of the experiment signal, not coupling error, so the reference is
+built with the system inputs *held over the macro step* ``h`` being checked, at the value the declared
+scheme applies (:meth:`~orchestrator.reference.SampledDataLoop.held`: the factor
+``(1 - e^{-jwh}) / (jwh)`` on their continuous path, the held input in the sampled feedback, and
+``e^{jwh}`` on every path for Gauss-Seidel). Likewise the co-simulation's outputs exist at the
+communication points only, so the reference's FRF is that of the physical outputs *sampled at the
+communication points* (:func:`~orchestrator.reference.sampled_data.record_response`: the fundamental of
+``z(t_n)``, which holds the aliases that fold onto ``w`` at that sampling), with a pass-through output read
+after its FMU's step (the controller's ``ch_k.v``) recorded one step late as the master records it
+(:func:`record_lags`). What is left in the comparison is the coupling of the components with one another:
+a system of one FMU that integrates exactly shows no error at all.
+
 Per channel (system input -> system output, where the reference has a path): the largest ``|dB|`` and
 ``|deg|`` error of ``H_cosim / H_ref`` over a log grid from ``fmin`` to ``fmax`` (refined around the
 reference's lightly damped poles, where a small pole shift makes the largest error), and where it peaks.
@@ -24,7 +39,13 @@ import numpy as np
 from scipy.optimize import linear_sum_assignment
 
 from fmus.errors import RotorcosimError
-from orchestrator.reference import continuous_poles, frequency_response, reference_from_system, spectral_radius
+from orchestrator.reference import (
+    continuous_inputs,
+    continuous_poles,
+    record_response,
+    reference_from_system,
+    spectral_radius,
+)
 
 #: Step divisors tried by :func:`largest_passing_step` (h = Ts / N).
 DIVISORS = (1, 2, 4, 5, 8, 10, 16, 20)
@@ -82,6 +103,9 @@ class CouplingReport:
     tolerances: Tolerances
     error_db: np.ndarray = field(repr=False)
     error_deg: np.ndarray = field(repr=False)
+    held_inputs: tuple[str, ...] = ()  # continuous system inputs, held over the step in the reference
+    digital_inputs: tuple[str, ...] = ()  # system inputs only the controller samples
+    lagged_outputs: tuple[str, ...] = ()  # pass-through outputs recorded one step late (record_lags)
 
     @property
     def passed(self) -> bool:
@@ -93,6 +117,21 @@ class CouplingReport:
             "step_size": self.step_size,
             "sample_period": self.sample_period,
             "passed": self.passed,
+            "system_inputs": {
+                "treatment": "held over the macro step",
+                "hold_s": self.step_size,
+                "value_held": ("q(t_{n+1}) over [t_n, t_n + h) (gauss-seidel sets the inputs of t_{n+1} "
+                               "before the components step)" if input_value_at(self.algorithm) == "end"
+                               else "q(t_n) over [t_n, t_n + h)"),
+                "why": "the master defines a system input at its communication points and holds it over the "
+                       "step; the reference applies the same held input to the continuous plant",
+                "held": list(self.held_inputs),
+                "digital": list(self.digital_inputs),
+            },
+            "system_outputs": {
+                "treatment": "sampled at the communication points, as the master records them",
+                "recorded_one_step_late": list(self.lagged_outputs),
+            },
             "reference_spectral_radius": self.reference_spectral_radius,
             "cosim_spectral_radius": self.cosim_spectral_radius,
             "channels": [asdict(c) for c in self.channels],
@@ -211,18 +250,25 @@ def check_coupling(system, *, step_size: float, algorithm: str, tolerances: Tole
     ref = reference if reference is not None else reference_from_system(system)
     Ts = ref.sample_period
     check_step(step_size, ref)
+    # The system inputs as the master applies them (module docstring): Gauss-Seidel sets those of t_{n+1}
+    # before the components step, Jacobi hands over those of t_n.
+    ref = ref.held(step_size, value_at=input_value_at(algorithm))
+    lags = record_lags(system, ref, algorithm)
     ref_s = continuous_poles(ref)
     f = frequency_grid(ref_s, tolerances.fmin, tolerances.fmax, points)
-    H_ref = frequency_response(ref, f)
+    H_ref = record_response(ref, f, output_lag=[lags.get(z, 0) for z in ref.plant.outputs])
     ss, zc = cosim_model(system, step_size, algorithm)
     H_cos, cin, cout = _cosim_frf(ss, f)
     channels, err_db, err_deg = [], [], []
     scale = np.abs(H_ref).max(axis=0)  # (n_z, n_q)
+    row = scale.max(axis=1)  # each output's largest channel
     for j, q in enumerate(ref.plant.inputs):
         for i, z in enumerate(ref.plant.outputs):
             href = H_ref[:, i, j]
-            if scale[i, j] <= 1e-14 * max(scale.max(), 1e-300) or q not in cin or z not in cout:
-                continue  # no path in the linear reference (e.g. speed at constant speed)
+            # No path in the linear reference (e.g. speed at constant speed), or only rounding: 180 dB below
+            # the output's largest channel (e.g. x -> y at standstill, 1e-13 through the matrix algebra).
+            if scale[i, j] <= 1e-9 * max(row[i], 1e-300) or q not in cin or z not in cout:
+                continue
             hc = H_cos[:, cout.index(z), cin.index(q)]
             with np.errstate(divide="ignore", invalid="ignore"):
                 db, deg = _db_deg(hc / href)
@@ -235,11 +281,46 @@ def check_coupling(system, *, step_size: float, algorithm: str, tolerances: Tole
     zc = zc[np.abs(zc) > 1e-9]
     cos_s = np.log(zc.astype(complex)) / ss.dt  # ss: the periodic system, dt = h
     shifts = _pole_shifts(ref_s, cos_s, tolerances)
+    held = continuous_inputs(ref)
     return CouplingReport(
         algorithm, float(step_size), Ts, f, tuple(channels), shifts,
         spectral_radius(ref) if Ts else None, _radius_per_period(zc, step_size, Ts), tolerances,
         np.array(err_db).T if err_db else np.zeros((len(f), 0)),
-        np.array(err_deg).T if err_deg else np.zeros((len(f), 0)))
+        np.array(err_deg).T if err_deg else np.zeros((len(f), 0)),
+        held, tuple(q for j, q in enumerate(ref.plant.inputs) if q not in held and np.any(ref.plant.Drq[:, j])),
+        tuple(z for z in ref.plant.outputs if lags.get(z)))
+
+
+def input_value_at(algorithm: str) -> str:
+    """Which value of a system input the master hands the components over a step: ``"end"``
+    (``q(t_{n+1})``) for Gauss-Seidel, ``"start"`` (``q(t_n)``) for Jacobi (:meth:`orchestrator.master.
+    Master.step`)."""
+    return "end" if algorithm.replace("-", "_") == "gauss_seidel" else "start"
+
+
+def record_lags(system, reference, algorithm: str) -> dict[str, int]:
+    """System outputs recorded one step late: the controller's pass-through outputs ``ch_k.v``.
+
+    The record at ``t_{n+1}`` is read after the controller's step and shows ``k_s ch_k.y`` as set before
+    that step: the value of ``t_n`` with Jacobi, and with Gauss-Seidel unless the component driving
+    ``ch_k.y`` steps before the controller (it then already shows ``t_{n+1}``). Returns ``{output: 1}``.
+    """
+    ctrl = reference.metadata.get("controller")
+    if not ctrl:
+        return {}
+    from orchestrator.master import execution_order
+
+    order = list(execution_order(system)) if algorithm.replace("-", "_") == "gauss_seidel" else None
+    drivers = {link.end_connector: link.start_element for link in system.links if link.end_element == ctrl}
+    lags = {}
+    for link in system.links:
+        if link.start_element != ctrl or link.end_element is not None or not link.start_connector.endswith(".v"):
+            continue
+        src = drivers.get(link.start_connector[:-2] + ".y", ctrl)
+        ahead = order is not None and (src is None or (src in order and order.index(src) < order.index(ctrl)))
+        if not ahead:
+            lags[link.end_connector] = 1
+    return lags
 
 
 def _radius_per_period(z: np.ndarray, h: float, Ts: float | None) -> float:

@@ -47,6 +47,10 @@ def _connect(address: str, timeout: float) -> Client:
         ) from None
 
 
+def _identity(x):
+    return x
+
+
 def _with_payload(point, fn, payload: WorkerPayload):
     """Worker side of a task: version check and bundles (unpacked once per worker), then ``fn(point)``."""
     install(payload)
@@ -149,7 +153,9 @@ def map_points(
 
             # One copy of the payload per worker, not one per task.
             packed = tuple(bundles() if callable(bundles) else bundles)
-            payload = client.scatter(WorkerPayload(__version__, packed), broadcast=True, hash=False)
+            # A computed future, not a scattered one: when every worker holding it dies, the scheduler
+            # computes it again on a new worker instead of forgetting it.
+            payload = client.submit(_identity, WorkerPayload(__version__, packed), pure=False)
             # Breadcrumbs name the component and call of a point that took its worker down (isolation.py).
             with sweep_guard(fn, points, step_timeout=step_timeout) as guard:
                 futures = client.map(_with_payload, guard.points, fn=guard.fn, payload=payload, pure=False)

@@ -14,8 +14,8 @@ ROOT = Path(__file__).resolve().parents[1]
 def built_examples(tmp_path_factory) -> Path:
     """A copy of ``examples/`` with every FMU its systems reference built into their ``resources/``.
 
-    Built once per session from the working tree (the same as ``rotorcosim build-fmus``), so tests never
-    depend on what a developer built by hand.
+    Built once per session from the working tree with pythonfmu (``rotorcosim build-fmus --python``), so
+    tests never depend on what a developer built by hand.
     """
     from fmus.build import build_all
     from orchestrator.examples import install_fmus
@@ -25,4 +25,18 @@ def built_examples(tmp_path_factory) -> Path:
     examples = tmp_path_factory.mktemp("examples") / "examples"
     shutil.copytree(ROOT / "examples", examples, ignore=shutil.ignore_patterns("resources", "*.fmu"))
     install_fmus(build, examples)
+    return examples
+
+
+@pytest.fixture(scope="session")
+def native_examples(tmp_path_factory) -> Path:
+    """A copy of ``examples/`` with native FMUs where they exist, as ``rotorcosim build-fmus`` installs them."""
+    from fmus.build import build_all
+    from orchestrator.examples import install_fmus
+
+    build = tmp_path_factory.mktemp("native_fmus")
+    build_all(build, native=True)
+    examples = tmp_path_factory.mktemp("native_examples") / "examples"
+    shutil.copytree(ROOT / "examples", examples, ignore=shutil.ignore_patterns("resources", "*.fmu"))
+    install_fmus(build, examples, native=True)
     return examples

@@ -88,7 +88,7 @@ def mean_force(p: AmplifierParameters, mean_1, mean_2, mean_sq_1, mean_sq_2, x) 
     ----------
     mean_1, mean_2 : array_like
         Averages of ``i_1``, ``i_2`` over the step [A].
-    mean_sq_1, mean_sq_2 : array_like
+    mean_sq_1, mean_sq_2 : array_like or None
         Averages of ``i_1^2``, ``i_2^2`` over the step [A^2] (used by the push-pull law only).
     x : array_like
         Rotor displacement [m], held over the step.

@@ -38,7 +38,8 @@ class AmplifierActuator:
         Coil currents [A] of the ``+x`` and ``-x`` electromagnets; start at the bias current.
     means, mean_squares : (2, n_axes) ndarray
         Averages over the last step of the coil currents [A] and of their squares [A^2] (rows as
-        ``currents``); the present values before the first step.
+        ``currents``); the present values before the first step. ``mean_squares`` is None with the linear
+        force law (which needs only the means).
     """
 
     def __init__(self, params: AmplifierParameters, n_axes: int):
@@ -47,8 +48,9 @@ class AmplifierActuator:
         self.currents = np.full((2, n_axes), params.bias_current)
         self._command = np.empty((2, n_axes))
         self._loop = CurrentLoop(params)
+        self._squares = params.force_law != "linear"
         self.means = self.currents.copy()
-        self.mean_squares = self.currents * self.currents
+        self.mean_squares = self.currents * self.currents if self._squares else None
 
     @property
     def i1(self) -> np.ndarray:
@@ -61,7 +63,8 @@ class AmplifierActuator:
     def step(self, u, h: float) -> None:
         """Advance the coil currents over ``h`` [s] with control voltages ``u`` [V] (n_axes,) held."""
         self._command[0], self._command[1] = commanded_currents(self.params, u)
-        self.currents, self.means, self.mean_squares = self._loop.step_with_means(self.currents, self._command, h)
+        self.currents, self.means, self.mean_squares = self._loop.step_with_means(
+            self.currents, self._command, h, self._squares)
 
     def force(self, x) -> np.ndarray:
         """Force [N] (n_axes,) on the rotor at displacements ``x`` [m] (n_axes,), positive towards ``+x``."""
@@ -69,7 +72,8 @@ class AmplifierActuator:
 
     def mean_force(self, x) -> np.ndarray:
         """Force [N] (n_axes,) averaged over the last step, at displacements ``x`` [m] held over it."""
-        return mean_force(self.params, self.means[0], self.means[1], self.mean_squares[0], self.mean_squares[1], x)
+        sq = (None, None) if self.mean_squares is None else self.mean_squares
+        return mean_force(self.params, self.means[0], self.means[1], sq[0], sq[1], x)
 
     @property
     def control_current(self) -> np.ndarray:

@@ -61,9 +61,9 @@ class CurrentLoop:
 
     def step(self, i0: np.ndarray, target: np.ndarray, h: float) -> np.ndarray:
         """Currents [A] after ``h`` [s] from ``i0`` [A] towards the held commands ``target`` [A]."""
-        return self._advance(i0, target, h, False)[0]
+        return self._advance(i0, target, h, False, False)[0]
 
-    def step_with_means(self, i0: np.ndarray, target: np.ndarray, h: float):
+    def step_with_means(self, i0: np.ndarray, target: np.ndarray, h: float, squares: bool = True):
         """Currents after ``h`` [s] and their averages over the step: ``(i(h), mean i, mean i^2)``.
 
         ``mean i = (1/h) int_0^h i ds`` [A] and ``mean i^2`` [A^2] (same shape as ``i0``), from which the
@@ -72,25 +72,30 @@ class CurrentLoop:
 
         Exponential branch: closed form of ``i(s) = i* + (i0 - i*) e^{-omega s}``::
 
-            mean i   = i* + (i0 - i*) w1,                       w1 = (1 - e^{-omega h}) / (omega h),
-            mean i^2 = i*^2 + (i0 - i*) (2 i* w1 + (i0 - i*) w2),  w2 = (1 - e^{-2 omega h}) / (2 omega h).
+            mean i   = i* + (i0 - i*) w1,                  w1 = (1 - e^{-omega h}) / (omega h),
+            mean i^2 = (mean i)^2 + (i0 - i*)^2 (w2 - w1^2),  w2 = (1 - e^{-2 omega h}) / (2 omega h)
+
+        (the second term is the variance of ``i`` over the step, ``w2 - w1^2 ~ (omega h)^2 / 12``).
 
         RK4 branch (voltage-limited slew): the integrals ``int i ds`` and ``int i^2 ds`` are two extra
         states of the same RK4 sub-steps (their slopes are ``i`` and ``i^2`` at the four stage points), so
         they carry the sub-steps' own O(dt^4) accuracy; the current itself is stepped exactly as by
-        :meth:`step`. ``h = 0``: the means are the present values.
+        :meth:`step`. ``h = 0``: the means are the present values. ``squares=False`` (the linear force law
+        needs only ``mean i``): ``mean i^2`` is not computed and returned as None (the hot loop).
         """
-        return self._advance(i0, target, h, True)
+        return self._advance(i0, target, h, True, squares)
 
     def _mean_weights(self, h: float) -> tuple[float, float]:
+        """``(w1, w2 - w1^2)`` of :meth:`step_with_means` for ``h > 0`` (cached per step size)."""
         w = self._weights.get(h)
         if w is None:
             z = self.omega * h
-            # expm1: no cancellation when omega h is small (h = Ts/N, omega h ~ 0.4/N)
-            w = self._weights.setdefault(h, (-math.expm1(-z) / z, -math.expm1(-2.0 * z) / (2.0 * z)))
+            # expm1: no cancellation when omega h is small (h = Ts/N, omega h ~ 1.7/N)
+            w1 = -math.expm1(-z) / z
+            w = self._weights.setdefault(h, (w1, -math.expm1(-2.0 * z) / (2.0 * z) - w1 * w1))
         return w
 
-    def _advance(self, i0: np.ndarray, target: np.ndarray, h: float, means: bool):
+    def _advance(self, i0: np.ndarray, target: np.ndarray, h: float, means: bool, squares: bool):
         decay = self._decay.get(h)
         if decay is None:
             decay = self._decay.setdefault(h, math.exp(-self.omega * h))
@@ -99,11 +104,14 @@ class CurrentLoop:
         mean = mean_sq = None
         if means:
             if h > 0:
-                w1, w2 = self._mean_weights(h)
+                w1, var = self._mean_weights(h)
                 mean = target + diff * w1
-                mean_sq = target * target + diff * (2.0 * target * w1 + diff * w2)
+                if squares:
+                    mean_sq = mean * mean + diff * diff * var
             else:
-                mean, mean_sq = np.array(i0, dtype=float), i0 * i0
+                mean = np.array(i0, dtype=float)
+                if squares:
+                    mean_sq = i0 * i0
         # Worst-case headroom along the path: the largest |i| crossed lowers the available voltage.
         need = self.omega * np.abs(diff) + self._r_over_l * np.maximum(np.abs(i0), np.abs(target))
         saturated = need > self._v_over_l
@@ -124,13 +132,15 @@ class CurrentLoop:
                 k4 = self._slope(i_d, tg)
                 if means:
                     s1 += i + 2.0 * i_b + 2.0 * i_c + i_d
+                if squares:
                     s2 += i * i + 2.0 * (i_b * i_b) + 2.0 * (i_c * i_c) + i_d * i_d
                 i += dt / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
             i_end[saturated] = i
             if means and h > 0:
                 # (dt / 6) sum / h with dt = h / n_sub
                 mean[saturated] = s1 / (6.0 * n_sub)
-                mean_sq[saturated] = s2 / (6.0 * n_sub)
+                if squares:
+                    mean_sq[saturated] = s2 / (6.0 * n_sub)
         return i_end, mean, mean_sq
 
 

@@ -4,8 +4,10 @@ Same variables as the pythonfmu amplifier (``fmus/amplifier/slave.py``, taken fr
 every :class:`~fmus.amplifier.parameters.AmplifierParameters` field is an FMI parameter with the same
 name, unit and start value, so ``.ssv`` files written for the Python FMU address this one unchanged. The
 C code reproduces the current loop (exact exponential, or RK4 sub-steps of at most ``0.05 / omega_a``
-when the supply voltage limits the slew, with the same branch test), the current limits and both force
-laws, in the operation order of the Python code; it needs no resource arrays besides the variable tables.
+when the supply voltage limits the slew, with the same branch test), the current limits, both force
+laws and the mean force over the step ``axis_k.F_mean`` (closed-form averages of ``i`` and ``i^2`` on the
+exponential, two extra RK4 states on the sub-steps), in the operation order of the Python code; it needs
+no resource arrays besides the variable tables.
 """
 
 from __future__ import annotations

@@ -2,8 +2,8 @@
 
 The Zig toolchain comes from PyPI (``ziglang``), so no system compiler is needed: ``python -m ziglang cc``
 cross-compiles to every platform from any platform. Binaries are cached by the hash of the sources, the
-target and the flags (``build/native-cache/`` under the repository, or ``$ROTORCOSIM_NATIVE_CACHE``), so
-building many FMUs of one kind compiles each platform once.
+target and the flags (in the user's cache folder, see :func:`cache_dir`), so building many FMUs of one kind
+compiles each platform once, and a fresh checkout reuses what an earlier one compiled.
 
 FMI 2.0 platforms: ``linux64`` (x86_64, glibc >= 2.17), ``win64`` (x86_64, MinGW ABI, no runtime DLL
 beyond the system's), ``darwin64``: a universal (fat) Mach-O holding the x86_64 and arm64 builds
@@ -23,7 +23,6 @@ from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 C_DIR = Path(__file__).resolve().parent / "c"
-REPO_ROOT = Path(__file__).resolve().parents[2]
 #: Shared sources compiled into every kind, besides ``c/<kind>.c``.
 GLUE_SOURCES = ("fmi2_glue.c",)
 HEADERS = ("model.h", "fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h")
@@ -42,7 +41,12 @@ class CompileError(RuntimeError):
 
 
 def cache_dir() -> Path:
-    return Path(os.environ.get("ROTORCOSIM_NATIVE_CACHE") or REPO_ROOT / "build" / "native-cache")
+    """Where compiled binaries are kept: ``$ROTORCOSIM_NATIVE_CACHE``, else the user's cache folder
+    (``$XDG_CACHE_HOME/rotorcosim/native`` or ``~/.cache/rotorcosim/native``), which outlives a checkout."""
+    if os.environ.get("ROTORCOSIM_NATIVE_CACHE"):
+        return Path(os.environ["ROTORCOSIM_NATIVE_CACHE"])
+    base = os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache"
+    return Path(base) / "rotorcosim" / "native"
 
 
 def sources(kind: str) -> list[Path]:

@@ -110,9 +110,10 @@ def modes(model, speed: float = 0.0, *, keep_shapes=False, n_modes: int | None =
 
 
 def campbell(
-    model, speeds, *, n_modes: int = 12, n_basis: int | None = 60, max_damping_ratio: float = 0.5
+    model, speeds, *, n_modes: int = 12, n_basis: int | None = 60, max_damping_ratio: float = 0.5,
+    tol: float = 1e-5,
 ) -> CampbellResult:
     """Campbell diagram over ``speeds`` [rad/s]; see :func:`fmus.rotor.campbell.campbell`."""
     return _campbell_mod.campbell(
-        as_model(model), speeds, n_modes=n_modes, n_basis=n_basis, max_damping_ratio=max_damping_ratio
+        as_model(model), speeds, n_modes=n_modes, n_basis=n_basis, max_damping_ratio=max_damping_ratio, tol=tol
     )

@@ -18,7 +18,13 @@ from fmus.rotor.timoshenko import AXIAL_TORSION_DOFS, LATERAL_DOFS, element_matr
 
 @dataclass(frozen=True)
 class ShaftElements:
-    """Shaft elements as arrays of shape (n,): lengths, diameters [m] and material [Pa, kg/m^3, -]."""
+    """Shaft elements as arrays of shape (n,): lengths, diameters [m] and material [Pa, kg/m^3, -].
+
+    ``rayleigh_alpha`` [1/s] and ``rayleigh_beta`` [s] (optional, per element): proportional damping
+    ``C_e = alpha M_e + beta K_e`` of the element, acting in the fixed frame (material or structural damping of
+    a non-rotating shaft; the circulatory, speed-proportional part of rotating internal damping is not
+    modelled).
+    """
 
     length: np.ndarray
     outer_d: np.ndarray
@@ -28,6 +34,8 @@ class ShaftElements:
     density: np.ndarray
     poisson: np.ndarray
     stiffness_outer_d: np.ndarray
+    rayleigh_alpha: np.ndarray | None = None
+    rayleigh_beta: np.ndarray | None = None
 
 
 @dataclass(frozen=True)
@@ -167,6 +175,10 @@ def assemble(
     np.add.at(M, (rows, cols), Me)
     np.add.at(G, (rows, cols), Ge)
     np.add.at(K, (rows, cols), Ke)
+    if shaft.rayleigh_alpha is not None or shaft.rayleigh_beta is not None:
+        a = np.zeros(n_el) if shaft.rayleigh_alpha is None else np.asarray(shaft.rayleigh_alpha, float)
+        b = np.zeros(n_el) if shaft.rayleigh_beta is None else np.asarray(shaft.rayleigh_beta, float)
+        np.add.at(C, (rows, cols), a[:, None, None] * Me + b[:, None, None] * Ke)
     node_z = np.concatenate([[0.0], np.cumsum(shaft.length)])
     model = RotorModel(node_z, names, M, G, K, C, (), dict(stations or {}), name)
     # The shaft's gyroscopic matrix is twice its rotary inertia turned by 90 degrees (timoshenko.py), so

@@ -360,7 +360,8 @@ def _load_fe(root: _Table) -> RotorDefinition:
     if not materials:
         raise root.error("materials", "missing required field (at least one [[materials]] table)")
 
-    cols = {k: [] for k in ("length", "outer_d", "inner_d", "E", "G", "density", "poisson", "stiff_d")}
+    cols = {k: [] for k in ("length", "outer_d", "inner_d", "E", "G", "density", "poisson", "stiff_d", "alpha",
+                            "beta")}
     sections = root.array_of_tables("shaft")
     if not sections:
         raise root.error("shaft", "missing required field (at least one [[shaft]] section)")
@@ -380,9 +381,11 @@ def _load_fe(root: _Table) -> RotorDefinition:
             raise t.error("material", f"unknown material {matname!r}; defined: {', '.join(materials)}")
         ne = t.integer("n_elements", 1, minimum=1)
         t.string("name", "")
+        alpha = t.number("damping_alpha", 0.0, nonneg=True)  # [1/s], SI whatever [units] says
+        beta = t.number("damping_beta", 0.0, nonneg=True)  # [s]
         t.finish()
         E, Gm, rho, nu = materials[matname]
-        for k, v in zip(cols, (L / ne, do, di, E, Gm, rho, nu, ks), strict=True):
+        for k, v in zip(cols, (L / ne, do, di, E, Gm, rho, nu, ks, alpha, beta), strict=True):
             cols[k].extend([v] * ne)
     if len(cols["length"]) > MAX_ELEMENTS:
         raise root.error("shaft", f"{len(cols['length'])} elements in total; at most {MAX_ELEMENTS} (dense "
@@ -397,6 +400,8 @@ def _load_fe(root: _Table) -> RotorDefinition:
         arr["density"],
         arr["poisson"],
         arr["stiff_d"],
+        arr["alpha"] if arr["alpha"].any() else None,
+        arr["beta"] if arr["beta"].any() else None,
     )
     node_z = np.concatenate([[0.0], np.cumsum(shaft.length)])
     n_nodes = node_z.size

@@ -35,7 +35,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.linalg as sla
+import scipy.sparse.linalg as spla
+from scipy import sparse
+from scipy.sparse.linalg import splu
 
 from fmus.rotor.assembly import RotorModel
 from fmus.rotor.modal import first_order_eig, ritz_basis
@@ -132,28 +134,38 @@ class LowModeSolver:
         w2 = np.diag(self.phi.T @ Ks @ self.phi)
         pos = w2[w2 > 1e-8 * max(w2.max(), 1.0)]
         sigma = float(pos.min()) if pos.size else 1.0
-        self._P = sla.cho_factor(Ks + sigma * M)
+        # FE matrices are banded: sparse storage makes the products with the basis O(n) instead of O(n^2)
+        self._P = splu(sparse.csc_matrix(Ks + sigma * M))
+        self._M = sparse.csr_matrix(model.M)
+        self._G = sparse.csr_matrix(model.G)
+        self._CK = None if model.speed_dependent else (sparse.csr_matrix(model.C0), sparse.csr_matrix(model.K0))
         self._extra = None
 
     def solve(self, speed: float) -> LowModes:
         """Eigen-solution at spin speed ``speed`` [rad/s] with every wanted mode's estimate below ``tol``."""
         model = self.model
-        M, C, G, K = model.matrices(speed)
-        D = C + speed * G
         if self.full_only:
-            return self._full(M, D, K)
-        norms = (np.linalg.norm(M), np.linalg.norm(D), np.linalg.norm(K))
+            M, C, G, K = model.matrices(speed)
+            return self._full(M, C + speed * G, K)
+        if self._CK is None:
+            _, C, _, K = model.matrices(speed)
+            C, K = sparse.csr_matrix(C), sparse.csr_matrix(K)
+        else:
+            C, K = self._CK
+        M = self._M
+        D = C + speed * self._G
+        norms = (spla.norm(M), spla.norm(D), spla.norm(K))
         # warm start: the enlargement of the previous solve (orthonormal to phi, so V stays M-orthonormal)
         V = self.phi if self._extra is None else np.hstack([self.phi, self._extra])
         for _ in range(self.max_iter + 1):
             # V is M-orthonormal: the reduced mass matrix is the identity
-            lam, y = first_order_eig(np.eye(V.shape[1]), V.T @ D @ V, V.T @ K @ V)
+            lam, y = first_order_eig(np.eye(V.shape[1]), V.T @ (D @ V), V.T @ (K @ V))
             q = V @ y
             want = wanted_indices(lam, self.n_wanted)
             R, MDKq = _residuals(M, D, K, lam[want], q[:, want])
             eta = np.full(lam.size, np.nan)
             eta[want] = _backward_error(R, lam[want], q[:, want], norms)
-            T = sla.cho_solve(self._P, R)
+            T = self._P.solve(np.ascontiguousarray(R.real)) + 1j * self._P.solve(np.ascontiguousarray(R.imag))
             T = T - V @ ((M @ V).T @ T)  # out-of-basis part of the correction
             err = np.full(lam.size, np.inf)
             err[want] = _local_change(M, D, K, lam[want], q[:, want], T, MDKq) / np.abs(lam[want])
@@ -167,7 +179,8 @@ class LowModeSolver:
             V = np.hstack([V, T])
             self._extra = V[:, self.phi.shape[1]:]
         self._extra = None
-        return self._full(M, D, K)
+        M, C, G, K = model.matrices(speed)
+        return self._full(M, C + speed * G, K)
 
     @staticmethod
     def _full(M, D, K) -> LowModes:
@@ -228,7 +241,7 @@ def _m_orthonormal_complement(T, V, M):
     MV = M @ V
     for _ in range(2):  # classical Gram-Schmidt twice is as good as modified for this purpose
         T = T - V @ (MV.T @ T)
-    G = T.T @ M @ T
+    G = T.T @ (M @ T)
     w, U = np.linalg.eigh(0.5 * (G + G.T))
     keep = w > 1e-12 * max(w.max(initial=0.0), 1e-300)
     T = T @ (U[:, keep] / np.sqrt(w[keep]))

@@ -1,15 +1,16 @@
-"""The calibration loop: fit every candidate, keep the best while the information criterion improves.
+"""The calibration loop: stop at the noise floor; add an effect only when the evidence says it is there.
 
-1. Residual of the current model against the data; its features (:mod:`.characterize`).
+1. Residual of the current model against the data; the noise floor (:mod:`.noise`: declared, from coherence
+   and averages, or from the scatter between lines); if the residual is at the floor (:mod:`.verdict`),
+   stop.
 2. Every candidate of the library at every target it finds is fitted (:func:`.fit.fit_candidate`), in
    parallel through Dask when a scheduler is given or ``parallel=True``.
-3. The fit with the lowest BIC is accepted if it lowers the current BIC by more than ``min_delta_bic``
-   (10 is "very strong evidence" on the Kass-Raftery scale); its edited spec becomes the current model.
-4. After each acceptance, refit all accepted effects jointly from their fitted values; repeat until no
-   candidate passes.
-
-A dataset the model already explains within its noise stops at step 3 with no effect: fitting noise
-lowers the RSS by about ``k`` noise variances, far less than the ``k ln N`` penalty.
+3. The fits are examined in order of BIC: one is accepted if it lowers the BIC by more than
+   ``min_delta_bic`` and passes the tests of :mod:`.evidence` (significance against the floor, plausibility,
+   held-out lines, and ``accept`` for time series); a failed one is recorded as rejected and the next is
+   examined. Fits as good as the accepted one (BIC within :data:`EQUIVALENT_BIC`) are kept as alternatives.
+4. After each acceptance, refit all accepted effects jointly from their fitted values; repeat until the
+   floor is reached, no candidate passes or ``max_effects`` are found; end with the verdict.
 """
 
 from __future__ import annotations

@@ -82,9 +82,12 @@ def cross_validate(candidate, current, target, data: FrfData, fit, features, flo
         refit = fit_candidate(candidate, current, target, subset(data, train), features, start=fit.values,
                               only_start=True)
         f = data.frequency_hz[test]
-        var = floor.variance[test]
-        before = np.sum(np.abs(log_ratio(data.H[test], current.frf(f, channels))) ** 2 / var)
-        after = np.sum(np.abs(log_ratio(data.H[test], refit.spec.frf(f, channels))) ** 2 / var)
-        gain += float(before - after)
+        lines = np.zeros(data.H.shape, bool)
+        lines[test] = True
+        full = np.zeros(data.H.shape, complex)
+        full[test] = log_ratio(data.H[test], current.frf(f, channels))
+        before = floor.chi2(full, lines)
+        full[test] = log_ratio(data.H[test], refit.spec.frf(f, channels))
+        gain += before - floor.chi2(full, lines)
     return Check(gain > fit.k, f"held-out lines ({FOLDS}-fold, interleaved): chi-square lowered by {gain:.1f} "
                                f"(needed > {fit.k})")

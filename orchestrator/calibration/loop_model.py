@@ -3,11 +3,12 @@
 A :class:`LoopSpec` is immutable; every edit returns a new spec and appends a :class:`ParameterChange` to
 ``changes``, so the edits can be written back to the SSP system as ``.ssv`` values after the fit.
 
-Effects that are physically new parts (a housing mode under a bearing, an accelerometer's mass, an extra
-delay) are *dormant parameters* of the component they belong to (a pedestal of zero mass is rigid, an added
-mass of zero is absent), not components spliced into the wiring: a component inserted into a signal path of
-a Jacobi co-simulation adds one communication step of delay to that path, which would change the very phase
-the fit is reading.
+Effects that are physically new parts of a component (a housing mode under a bearing, an accelerometer's
+mass, a computation delay) are *dormant parameters* of that component (a pedestal of zero mass is rigid, an
+added mass of zero is absent). Effects of no component (a sensor's lag or delay, crosstalk) are small
+effect components *spliced* into connections (:meth:`LoopSpec.with_splice`, recorded as :class:`Splice`),
+only under Gauss-Seidel coupling, where a pass-through stepped just before its destination changes nothing
+(under Jacobi it would add a communication step of delay to the path).
 
 Each component carries a *builder* ``build(parameters, step_size) -> DiscreteComponent`` (read-after-step
 form, see :mod:`orchestrator.linear_system`) and a mapping of *tags* to parameter names: a tag says what a

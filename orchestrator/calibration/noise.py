@@ -29,6 +29,9 @@ from orchestrator.calibration.residual import FrfData, Residual
 from orchestrator.errors import DatasetError
 
 CONSISTENCY_FACTOR = 3.0   # declared level vs coherence-and-averages level, both ways
+# Beyond this RMS relative error per line, ln H is far from Gaussian (heavy tails: a line drowned in noise),
+# so such lines are left out of the chi-square tests (they keep their small coherence weight in the fits).
+MAX_RELATIVE_ERROR = 0.2
 G2_MAX = 0.9999            # coherence cap (a coherence of exactly 1 would mean no noise at all)
 # Effective degrees of freedom of the scatter estimate per real residual: the median of correlated second
 # differences is far less efficient than a sum of squares (measured on complex white noise, 90 lines x 4
@@ -58,10 +61,22 @@ class NoiseFloor:
     dof: float
     description: str
 
+    @property
+    def resolved(self) -> np.ndarray:
+        """(n_f, n_ch) bool: lines whose noise is small enough for the log residual to be near Gaussian
+        (RMS relative error <= :data:`MAX_RELATIVE_ERROR`); the tests use only these. Lines of poor coherence
+        (a time series above the loop's bandwidth, where the response drowns in the noise) say nothing."""
+        return 2.0 * self.variance <= MAX_RELATIVE_ERROR ** 2
+
     def chi2(self, log_ratio: np.ndarray, mask: np.ndarray | None = None) -> float:
-        """``sum |ln R|^2 / variance`` over the lines in ``mask`` (2 degrees of freedom per complex line)."""
-        q = np.abs(log_ratio) ** 2 / self.variance
-        return float(np.sum(q if mask is None else q[mask]))
+        """``sum |ln R|^2 / variance`` over the resolved lines in ``mask`` (2 degrees of freedom per line)."""
+        use = self.resolved if mask is None else (self.resolved & mask)
+        return float(np.sum(np.abs(log_ratio[use]) ** 2 / self.variance[use]))
+
+    def data_dof(self, mask: np.ndarray | None = None) -> int:
+        """Real degrees of freedom of :meth:`chi2` over ``mask``."""
+        use = self.resolved if mask is None else (self.resolved & mask)
+        return 2 * int(np.count_nonzero(use))
 
     def error(self, data: FrfData) -> float:
         """The error metric (:mod:`.residual`) that pure noise of this floor would give."""

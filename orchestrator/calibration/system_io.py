@@ -3,7 +3,9 @@
 The augmented system is a copy of the original system folder (SSD, parameter files and ``resources/``)
 with one more parameter file, ``calibrated.ssv``, bound last at system level so that its values win: the
 identified parameters as an ordinary SSP parameter set that ``rotorcosim run``, libcosim or any SSP tool
-loads like any other.
+loads like any other. Effects spliced into connections (:class:`~.loop_model.Splice`) add their effect FMU
+(``resources/<kind>.fmu``, built if the system has none), its component and rerouted connections to the SSD,
+and the Gauss-Seidel order the analytic model assumed (``<rc:Step order="..."/>``).
 """
 
 from __future__ import annotations

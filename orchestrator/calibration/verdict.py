@@ -21,7 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import stats
 
-from orchestrator.calibration.noise import NoiseFloor
+from orchestrator.calibration.noise import MAX_RELATIVE_ERROR, NoiseFloor
 from orchestrator.calibration.residual import Residual
 
 ALPHA = 1e-3
@@ -96,7 +96,8 @@ def unexplained_bands(res: Residual, floor: NoiseFloor, *, alpha: float = ALPHA)
         for s in starts:
             mask = np.zeros(res.log_ratio.shape, bool)
             mask[s:s + size, c] = True
-            if p_excess(floor.chi2(res.log_ratio, mask), 2 * size, floor) < level:
+            m = floor.data_dof(mask)
+            if m and p_excess(floor.chi2(res.log_ratio, mask), m, floor) < level:
                 spans.append((s, s + size - 1, {c}))
     spans.sort(key=lambda t: t[0])
     merged: list[list] = []
@@ -118,12 +119,19 @@ def unexplained_bands(res: Residual, floor: NoiseFloor, *, alpha: float = ALPHA)
 
 def assess(res: Residual, floor: NoiseFloor, *, n_effects: int, alpha: float = ALPHA) -> Verdict:
     """The verdict on ``res`` after ``n_effects`` accepted effects."""
-    n_real = 2 * res.log_ratio.size
+    n_real = max(floor.data_dof(), 1)
     chi2 = floor.chi2(res.log_ratio)
     p = p_excess(chi2, n_real, floor)
     bands = unexplained_bands(res, floor, alpha=alpha)
-    error = res.error
-    floor_error = float(np.sqrt(np.mean(res.weights * 2 * floor.variance)))
+    # The metric on the lines the data resolve (all of them unless some are drowned in noise).
+    use = floor.resolved if floor.resolved.any() else np.ones(res.log_ratio.shape, bool)
+    error = float(np.sqrt(np.mean(res.weights[use] * np.abs(res.log_ratio[use]) ** 2)))
+    floor_error = float(np.sqrt(np.mean(res.weights[use] * 2 * floor.variance[use])))
+    if not use.all():
+        lines = (f" on the {int(use.sum())} of {use.size} lines the data resolve (RMS relative error <= "
+                 f"{MAX_RELATIVE_ERROR:g})")
+    else:
+        lines = ""
     if not bands and p < alpha:
         # A misfit spread thinly over everything: report the whole band on the channels that exceed alone.
         n_f, n_ch = res.log_ratio.shape
@@ -131,7 +139,8 @@ def assess(res: Residual, floor: NoiseFloor, *, n_effects: int, alpha: float = A
         for c in range(n_ch):
             mask = np.zeros(res.log_ratio.shape, bool)
             mask[:, c] = True
-            if p_excess(floor.chi2(res.log_ratio, mask), 2 * n_f, floor) < alpha / n_ch:
+            m = floor.data_dof(mask)
+            if m and p_excess(floor.chi2(res.log_ratio, mask), m, floor) < alpha / n_ch:
                 cols.append(c)
         cols = cols or list(range(res.log_ratio.shape[1]))
         f = res.frequency_hz
@@ -141,9 +150,9 @@ def assess(res: Residual, floor: NoiseFloor, *, n_effects: int, alpha: float = A
     at_floor = not bands
     if at_floor:
         kind = EXPLAINED if n_effects else NO_EFFECT
-        text = (f"{kind}: error {error:.4g} against a noise floor of {floor_error:.4g}" if n_effects else
+        text = (f"{kind}: error {error:.4g} against a noise floor of {floor_error:.4g}{lines}" if n_effects else
                 f"{NO_EFFECT}: the model explains the data to the noise floor (error {error:.4g}, floor "
-                f"{floor_error:.4g})")
+                f"{floor_error:.4g}{lines})")
     else:
         kind = PARTLY
         text = f"{PARTLY}: " + "; ".join(b.describe() for b in bands)

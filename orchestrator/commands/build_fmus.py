@@ -32,9 +32,12 @@ def register(sub):
         metavar="NAME",
         help="FMU name for the matching --rotor (default <folder>_rotor)",
     )
-    p.add_argument("--native", action="store_true",
-                   help="build the native (C, no Python needed) variant of every kind that has one "
-                   "(fmus/native; pythonfmu for the others)")
+    kind = p.add_mutually_exclusive_group()
+    kind.add_argument("--native", dest="python", action="store_false",
+                      help="(default) build the native (C, no Python needed) variant of every kind that has "
+                      "one (fmus/native; pythonfmu for the others and for rotors on a rotating base)")
+    kind.add_argument("--python", dest="python", action="store_true",
+                      help="build every FMU with pythonfmu (the host then needs Python; docs/fmus.md)")
     p.set_defaults(func=run)
     return p
 
@@ -49,14 +52,13 @@ def run(args) -> dict:
     rotors = [(Path(r), n) for r, n in zip(args.rotor, names, strict=True)]
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        paths = build_all(Path(args.out), rotors=rotors, native=getattr(args, "native", False))
+        paths = build_all(Path(args.out), rotors=rotors, native=not args.python)
     skipped = [str(w.message) for w in caught]
     installed = []
     if args.examples and Path(args.examples).is_dir():
         from orchestrator.examples import install_fmus
 
-        installed = [str(p) for p in install_fmus(Path(args.out), Path(args.examples),
-                                                  native=getattr(args, "native", False))]
+        installed = [str(p) for p in install_fmus(Path(args.out), Path(args.examples), native=not args.python)]
     lines = [str(p) for p in paths] + [f"warning: {s}" for s in skipped]
     if installed:
         lines.append(f"installed {len(installed)} FMU copies into the examples' resources/ folders")

@@ -13,6 +13,8 @@ from pathlib import Path
 from orchestrator.checks import nonnegative_float, nonnegative_int, positive_float
 from orchestrator.commands._system_args import add_system_arguments, system_algorithm
 
+TIMESERIES_SEGMENTS = 8  # Welch segments of the H1 estimate of a time-series dataset
+
 
 def register(sub):
     p = sub.add_parser(
@@ -80,14 +82,18 @@ def run(args) -> dict:
                                expected_units=_units(system), min_points=8)
         if dataset.kind == "timeseries":
             data = frf_data_from_timeseries(dataset, step_size=step, inputs=system.inputs,
-                                            outputs=system.outputs)
+                                            outputs=system.outputs, segments=TIMESERIES_SEGMENTS)
         else:
             data = frf_data_from_dataset(dataset, step_size=step)
         spec = loop_from_system(system, step_size=step, algorithm=algorithm)
-        noise = None
-        if dataset.kind != "timeseries":
-            from orchestrator.calibration.noise import from_dataset
+        from orchestrator.calibration.noise import from_dataset
 
+        if dataset.kind == "timeseries":
+            # H1 from Welch averaging: the coherence and the number of segments give each line's variance
+            # (the 8 non-overlapping segments: the overlapped ones are not independent, conservative).
+            noise = from_dataset(data, averages=TIMESERIES_SEGMENTS, noise_relative=dataset.noise_relative,
+                                 file=str(Path(dataset.path) / "dataset.toml"))
+        else:
             noise = from_dataset(data, averages=dataset.averages, noise_relative=dataset.noise_relative,
                                  file=str(Path(dataset.path) / "dataset.toml"))
         ssd = Path(system.structure.file)

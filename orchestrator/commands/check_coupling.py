@@ -4,7 +4,8 @@ The co-simulation's FRFs and poles (its analytic model at the step and scheme) a
 sampled-data reference (:mod:`orchestrator.reference`): worst dB / degree error per channel and where it
 peaks, pole shifts, pass/fail against the tolerances, and the largest step ``Ts / N`` per scheme that meets
 them (:mod:`orchestrator.coupling_check`). Converters are taken as ideal and the force law as linearized: the
-check is about timing, not about nonlinearity.
+check is about timing, not about nonlinearity. Continuous system inputs are held over the macro step in the
+reference, as the master applies them; the report says which inputs that concerns.
 """
 
 from __future__ import annotations
@@ -92,6 +93,16 @@ def run(args) -> dict:
              + (f" (Ts = {ref.sample_period:g} s, delay {ref.controller.delay:g} s)" if ref.controller else "")
              + f": {'PASS' if report.passed else 'FAIL'} (tolerance {tol.db:g} dB, {tol.deg:g} deg, "
              f"poles {100 * tol.pole_rel:g} % / {tol.pole_zeta:g} in zeta, {tol.fmin:g}-{tol.fmax:g} Hz)"]
+    si = d["system_inputs"]
+    if si["held"]:
+        lines.append(f"  system inputs held over the macro step in the reference, as {algorithm} applies them "
+                     f"({si['value_held']}, h = {step:g} s): {', '.join(si['held'])}")
+    lagged = d["system_outputs"]["recorded_one_step_late"]
+    if lagged:
+        lines.append(f"  pass-through outputs recorded one step late (read after the controller's step), so in "
+                     f"the reference too: {', '.join(lagged)}")
+    if si["digital"]:
+        lines.append(f"  digital system inputs (sampled by the controller at t_k): {', '.join(si['digital'])}")
     if ref.controller:
         lines.append(f"  spectral radius: reference {d['reference_spectral_radius']:.6f}, "
                      f"co-simulation {d['cosim_spectral_radius']:.6f} (per controller period)")

@@ -43,7 +43,9 @@ class SteppedSineSettings:
     """One frequency per run; settle, then correlate over an integer number of periods.
 
     ``frequencies_hz`` [Hz]; a run settles for at least ``max(settle_cycles / f, settle_s)`` [s], then
-    measures two successive windows of ``measure_cycles`` periods each; the last one gives the estimate and
+    measures two successive windows of ``measure_cycles`` periods each (more if that is shorter than
+    ``measure_s`` [s]: at high frequencies a longer window averages noise and quantization); the last one
+    gives the estimate and
     the relative change between them must stay below ``settle_tolerance`` (otherwise: not settled /
     unstable).
 
@@ -59,6 +61,7 @@ class SteppedSineSettings:
     settle_s: float = 0.0
     measure_cycles: int = 10
     settle_tolerance: float = 0.01
+    measure_s: float = 0.0
     settle: str = "auto"
     max_settle_s: float = 30.0
     max_extensions: int = 2
@@ -354,6 +357,7 @@ def _stepped_sine(t: _Table) -> SteppedSineSettings:
         settle_s=t.number("settle_s", 0.0, nonnegative=True),
         measure_cycles=t.number("measure_cycles", 10, positive=True, integer=True),
         settle_tolerance=t.number("settle_tolerance", 0.01, positive=True),
+        measure_s=t.number("measure_s", 0.0, nonnegative=True),
         settle=t.string("settle", "auto", choices=("auto", "fixed")),
         max_settle_s=t.number("max_settle_s", 30.0, positive=True),
         max_extensions=t.number("max_extensions", 2, nonnegative=True, integer=True),

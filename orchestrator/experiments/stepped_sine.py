@@ -33,8 +33,14 @@ def _window(exp, f: float, h: float) -> tuple[int, int]:
     s = exp.settings
     settle = math.ceil(max(s.settle_cycles / f, s.settle_s) / h)
     # An integer number of periods, rounded to whole samples; least squares absorbs the sub-sample rest.
-    window = max(round(s.measure_cycles / (f * h)), 4)
+    window = max(round(_cycles(exp, f) / (f * h)), 4)
     return settle, window
+
+
+def _cycles(exp, f: float) -> int:
+    """Periods per measurement window: ``measure_cycles``, or more to last at least ``measure_s``."""
+    s = exp.settings
+    return max(s.measure_cycles, math.ceil(s.measure_s * f))
 
 
 def plan(exp, step_size: float, *, loop=None) -> tuple[Run, ...]:
@@ -109,7 +115,7 @@ def reduce(exp, run: Run, series: dict, step_size: float) -> tuple[np.ndarray, n
     if r2 > tol * norm and (r1 == 0 or abs(r2 / r1 - 1.0) > max(tol, 3.0 / np.sqrt(w))):
         raise NotSettled(
             f"{run.label}: response not settled, the non-harmonic part changes from {r1:.3g} to {r2:.3g} rms "
-            f"between two successive windows of {exp.settings.measure_cycles} periods: unstable loop, or "
+            f"between two successive windows of {_cycles(exp, f)} periods: unstable loop, or "
             "increase settle_cycles / settle_s",
             abs(r2 / r1 - 1.0) if r1 else np.inf,
             growing=r2 > r1,
@@ -118,7 +124,9 @@ def reduce(exp, run: Run, series: dict, step_size: float) -> tuple[np.ndarray, n
     check_level_drift(
         m1,
         m2,
-        allowance=6.0 * res2 / np.sqrt(w),
+        # White noise moves a window mean by ~ rms / sqrt(w); coloured noise (quantization limit cycles of
+        # a sampled loop) by up to its rms: the mean of a window never exceeds the rms of what is in it.
+        allowance=np.maximum(6.0 * res2 / np.sqrt(w), 2.0 * res2),
         scale=max(norm, np.linalg.norm(m2)),
         tolerance=tol,
         label=run.label,
@@ -131,7 +139,7 @@ def reduce(exp, run: Run, series: dict, step_size: float) -> tuple[np.ndarray, n
     if change > tol:
         raise NotSettled(
             f"{run.label}: response not settled, it changes by {100 * change:.3g} % between two successive "
-            f"windows of {exp.settings.measure_cycles} periods (limit {100 * tol:.3g} %, beyond noise): "
+            f"windows of {_cycles(exp, f)} periods (limit {100 * tol:.3g} %, beyond noise): "
             "unstable loop, or increase settle_cycles / settle_s / max_settle_s",
             change,
         )

@@ -6,10 +6,12 @@ from orchestrator.reference.sampled_data import (
     DigitalController,
     SampledDataLoop,
     command_response,
+    continuous_inputs,
     continuous_poles,
     frequency_response,
     lift,
     poles,
+    record_response,
     spectral_radius,
 )
 
@@ -19,10 +21,12 @@ __all__ = [
     "NoLinearModelError",
     "SampledDataLoop",
     "command_response",
+    "continuous_inputs",
     "continuous_poles",
     "frequency_response",
     "lift",
     "poles",
+    "record_response",
     "reference_from_system",
     "spectral_radius",
 ]

@@ -12,7 +12,9 @@ Gauss-Seidel order) is used.
 
 The controller FMU's analog pass-through ``ch_k.v = k_s ch_k.y`` is a continuous output. A system input
 that drives a controller input (``ch_k.exc``) is *digital*: the controller samples it at ``t_k``; one that
-drives a continuous component is continuous. A component of any other kind has no model here and is refused
+drives a continuous component is continuous, and is held over the master's macro step when the reference
+is built for one (``input_hold``: a master defines a system input at its communication points only; see
+:mod:`orchestrator.reference.sampled_data`). A component of any other kind has no model here and is refused
 with :class:`NoLinearModelError`.
 """
 
@@ -123,9 +125,10 @@ def _amplifier_block(name, params, ins, outs) -> _Block:
         cols = [ins.index(f"{ax}.u"), ins.index(f"{ax}.x")]
         A[k, k] = a[0, 0]
         B[k, cols] = b[0]
-        # Coil currents about the bias: i_1 = i_b + i_c, i_2 = i_b - i_c (perturbations +-i_c).
-        for var, row, sign in ((f"{ax}.F", 0, 1.0), (f"{ax}.i_c", 1, 1.0), (f"{ax}.i_1", 1, 1.0),
-                               (f"{ax}.i_2", 1, -1.0)):
+        # Coil currents about the bias: i_1 = i_b + i_c, i_2 = i_b - i_c (perturbations +-i_c). F_mean, the
+        # FMU's force averaged over its step, is a co-simulation device: the continuous force is F itself.
+        for var, row, sign in ((f"{ax}.F", 0, 1.0), (f"{ax}.F_mean", 0, 1.0), (f"{ax}.i_c", 1, 1.0),
+                               (f"{ax}.i_1", 1, 1.0), (f"{ax}.i_2", 1, -1.0)):
             if var in outs:
                 C[outs.index(var), k] = sign * c[row, 0]
                 D[outs.index(var), cols] = sign * d[row]
@@ -198,7 +201,7 @@ def _controller_parts(name, params, ins, outs):
     return law, analog, sampled, commands, p
 
 
-def reference_from_system(system, *, speed: float = 0.0) -> SampledDataLoop:
+def reference_from_system(system, *, speed: float = 0.0, input_hold: float = 0.0) -> SampledDataLoop:
     """The sampled-data reference of a loaded SSP system (:func:`orchestrator.master.load_system`).
 
     Parameters
@@ -207,6 +210,9 @@ def reference_from_system(system, *, speed: float = 0.0) -> SampledDataLoop:
     speed : float, optional
         Spin speed [rad/s] at which the rotor is linearized (the co-simulation's analytic model uses the
         rotor's ``speed`` parameter the same way; default standstill).
+    input_hold : float, optional
+        Macro step ``h`` [s] over which the system inputs are held (``Ts / N`` with a controller); 0
+        (default): continuous inputs. :meth:`SampledDataLoop.held` changes it afterwards.
 
     Returns
     -------
@@ -245,7 +251,7 @@ def reference_from_system(system, *, speed: float = 0.0) -> SampledDataLoop:
                 f"check-coupling needs a linear model of every component; {comp.name!r} has none: FMU model "
                 f"{model_name!r} is not one of the kinds the sampled-data reference models "
                 f"({', '.join(SUPPORTED_KINDS)})")
-    return _assemble(system, blocks, ctrl)
+    return _assemble(system, blocks, ctrl).held(input_hold)
 
 
 def _assemble(system, blocks: list[_Block], ctrl) -> SampledDataLoop:

@@ -61,6 +61,15 @@ and aliases at ``w + 2 pi m / h`` (``m != 0``). Three consequences:
 A system input that reaches only ``r`` (a *digital* input, e.g. the controller's excitation, added to the
 command at the sample) is thus the same held or not.
 
+Which value is held is the master's definition of a system input and depends on the coupling scheme:
+Jacobi hands the components ``q(t_n)`` for the step ``[t_n, t_{n+1})``; Gauss-Seidel sets the system
+inputs of ``t_{n+1}`` before any component steps (like the output of an upstream component) and hands
+``q(t_{n+1})``. In general the plant sees ``q_h(t) = q(t_n + tau)`` on ``[t_n, t_n + h)``
+(``SampledDataLoop.input_advance = tau``: 0 or ``h``) and the ADC at ``t_k`` reads ``q(t_k + tau)``; since
+``q(t + tau) = Q e^{j w tau} e^{j w t}``, every path (the digital one too) gets the factor
+``e^{j w tau}``. For Gauss-Seidel the continuous path's factor is thus ``e^{j w h} H_h(w) =
+(e^{j w h} - 1) / (j w h)``: the hold of the step's *end* value leads by ``w h / 2``.
+
 With ``S_k = S e^{j w t_k}``, ``c_k = C e^{j w t_k}`` and ``z = e^{j w Ts}``::
 
     (z I - A_lift) S = B_lift(w) Q,         C = K_lift S + Dd Drq Q
@@ -145,17 +154,22 @@ class SampledDataLoop:
 
     ``input_hold`` [s] is the step ``h`` over which the system inputs are held (the master's macro step:
     module docstring); 0 means continuous inputs. With a controller it must be ``Ts / N``, integer ``N``.
+    ``input_advance`` [s] is ``tau`` of the held value ``q(t_n + tau)`` (0: the step's start, Jacobi; ``h``:
+    its end, Gauss-Seidel).
     """
 
     plant: ContinuousPlant
     controller: DigitalController | None = None
     metadata: dict = field(default_factory=dict)
     input_hold: float = 0.0
+    input_advance: float = 0.0
 
     def __post_init__(self):
-        h = self.input_hold
+        h, tau = self.input_hold, self.input_advance
         if not (np.isfinite(h) and h >= 0):
             raise ValueError(f"input_hold must be a finite number >= 0 s, got {h!r}")
+        if not np.isfinite(tau):
+            raise ValueError(f"input_advance must be a finite number [s], got {tau!r}")
         if h > 0 and self.controller is not None:
             _hold_divisor(h, self.controller.Ts)
 
@@ -163,9 +177,13 @@ class SampledDataLoop:
     def sample_period(self) -> float | None:
         return None if self.controller is None else self.controller.Ts
 
-    def held(self, h: float) -> SampledDataLoop:
-        """The same loop with its system inputs held over steps of ``h`` [s] (``0``: continuous)."""
-        return replace(self, input_hold=float(h))
+    def held(self, h: float, value_at: str = "start") -> SampledDataLoop:
+        """The same loop with its system inputs held over steps of ``h`` [s] (``0``: continuous), at the
+        value of the step's ``"start"`` (``q(t_n)``, Jacobi) or ``"end"`` (``q(t_{n+1})``, Gauss-Seidel)."""
+        if value_at not in ("start", "end"):
+            raise ValueError(f"value_at must be 'start' or 'end', got {value_at!r}")
+        h = float(h)
+        return replace(self, input_hold=h, input_advance=h if value_at == "end" else 0.0)
 
 
 def _hold_divisor(h: float, Ts: float) -> int:
@@ -341,6 +359,11 @@ def _hold_factor(w: np.ndarray, Ts: float, delay: float = 0.0) -> np.ndarray:
 
 def _command_phasors(loop: SampledDataLoop, lifted: LiftedModel, w: float) -> np.ndarray:
     """``C`` (n_a, n_q): command phasor per unit phasor of each system input at ``w`` [rad/s]."""
+    return _lifted_phasors(loop, lifted, w)[1]
+
+
+def _lifted_phasors(loop: SampledDataLoop, lifted: LiftedModel, w: float) -> tuple[np.ndarray, np.ndarray]:
+    """``(S, C)``: lifted state (N, n_q) and command (n_a, n_q) phasors at ``t_k`` per unit input phasor."""
     p, c = loop.plant, loop.controller
     Ts = c.Ts
     Bl = lifted.B_digital.astype(complex)
@@ -351,7 +374,7 @@ def _command_phasors(loop: SampledDataLoop, lifted: LiftedModel, w: float) -> np
     z = np.exp(1j * w * Ts)
     N = lifted.A.shape[0]
     S = np.linalg.solve(z * np.eye(N) - lifted.A, Bl)
-    return lifted.K @ S + lifted.Kq
+    return S, lifted.K @ S + lifted.Kq
 
 
 def command_response(loop: SampledDataLoop, frequency_hz) -> np.ndarray:
@@ -364,7 +387,8 @@ def command_response(loop: SampledDataLoop, frequency_hz) -> np.ndarray:
         raise ValueError("a loop without a controller has no commands")
     lifted = lift(loop)
     f = np.atleast_1d(np.asarray(frequency_hz, dtype=float))
-    return np.stack([_command_phasors(loop, lifted, 2 * np.pi * fk) for fk in f])
+    advance = np.exp(1j * 2 * np.pi * f * loop.input_advance)  # the held value q(t_n + tau)
+    return np.stack([_command_phasors(loop, lifted, 2 * np.pi * fk) * a for fk, a in zip(f, advance, strict=True)])
 
 
 def frequency_response(loop: SampledDataLoop, frequency_hz) -> np.ndarray:
@@ -381,8 +405,10 @@ def frequency_response(loop: SampledDataLoop, frequency_hz) -> np.ndarray:
     n = A.shape[0]
     lifted = lift(loop) if c is not None else None
     out = np.empty((len(f), p.Cz.shape[0], p.Bq.shape[1]), dtype=complex)
-    # Fundamental of the held system inputs (1 for continuous ones): module docstring.
+    # Fundamental of the held system inputs (1 for continuous ones) and the held value's advance (every
+    # path, applied at the end): module docstring.
     held = _hold_factor(2 * np.pi * f, loop.input_hold)
+    advance = np.exp(1j * 2 * np.pi * f * loop.input_advance)
     for i, fk in enumerate(f):
         w = 2 * np.pi * fk
         if c is not None:
@@ -390,8 +416,92 @@ def frequency_response(loop: SampledDataLoop, frequency_hz) -> np.ndarray:
         else:
             a_w = np.zeros((p.Ba.shape[1], p.Bq.shape[1]), dtype=complex)
         X = np.linalg.solve(1j * w * np.eye(n) - A, p.Ba @ a_w + p.Bq * held[i])
-        out[i] = p.Cz @ X + p.Dza @ a_w + p.Dzq * held[i]
+        out[i] = (p.Cz @ X + p.Dza @ a_w + p.Dzq * held[i]) * advance[i]
     return out
+
+
+def record_response(loop: SampledDataLoop, frequency_hz, output_lag=None) -> np.ndarray:
+    """FRF (n_f, n_z, n_q) of the outputs *sampled at the communication points* ``t_n = n h``
+    (``h = loop.input_hold > 0``): the fundamental harmonic of the sequence ``z(t_n)``.
+
+    This is what a record at the master's communication points can show of the physical loop: besides
+    ``z``'s component at ``w`` it holds the aliases ``w + 2 pi m / h`` that fold onto ``w`` at that sampling
+    (the held input's harmonics through the plant; the controller's hold harmonics at multiples of
+    ``1 / h``). Exact, by stepping the continuous plant from ``x(t_k)`` (lifted phasor) across the ``N``
+    steps of one period with the commands switching at ``t_k + delta`` and the input held per step: in
+    steady state ``z(t_k + i h) = Z_i e^{j w t_k}``, so the sequence is ``Z_i e^{-j w i h} e^{j w n h}``
+    (``n = k N + i``) and its fundamental is ``(1/N) sum_i Z_i e^{-j w i h}`` (times the advance
+    ``e^{j w tau}``). Without a controller ``N = 1``: ``Cz (e^{jwh} I - e^{Ah})^-1 Gamma_h + Dzq``, the ZOH
+    equivalent. The command value at a sample instant that coincides with a switch is the new one.
+
+    ``output_lag`` (n_z,) integers, optional: output ``i`` is recorded ``output_lag[i]`` steps late, i.e.
+    the record at ``t_n`` holds ``z_i(t_n - lag h)`` (factor ``e^{-j w lag h}``). A pass-through output of
+    an FMU (the controller's ``ch_k.v = k_s ch_k.y``) is read after the FMU's step and shows the input set
+    before that step: the value of ``t_n`` in the record of ``t_{n+1}`` when the input was set from
+    ``t_n`` values.
+    """
+    p, c = loop.plant, loop.controller
+    h = float(loop.input_hold)
+    if h <= 0:
+        raise ValueError("record_response needs the communication step: loop.held(h) with h > 0")
+    f = np.atleast_1d(np.asarray(frequency_hz, dtype=float))
+    if np.any(f <= 0):
+        raise ValueError("frequencies must be > 0 Hz")
+    A = np.asarray(p.A, float)
+    Ba, Bq = np.asarray(p.Ba, float), np.asarray(p.Bq, float)
+    n, na, nq = A.shape[0], Ba.shape[1], Bq.shape[1]
+    out = np.empty((len(f), p.Cz.shape[0], nq), dtype=complex)
+    lag = np.zeros(p.Cz.shape[0]) if output_lag is None else np.asarray(output_lag, dtype=float)
+    if lag.shape != (p.Cz.shape[0],):
+        raise ValueError(f"output_lag must have one entry per output ({p.Cz.shape[0]}), got shape {lag.shape}")
+    # Per frequency and output: the held value's advance and the record's lag.
+    shift = np.exp(1j * 2 * np.pi * f[:, None] * (loop.input_advance - lag[None, :] * h))[:, :, None]
+    if c is None:
+        E, G = _zoh(A, Bq, h)
+        for i, fk in enumerate(f):
+            X = np.linalg.solve(np.exp(2j * np.pi * fk * h) * np.eye(n) - E, G)
+            out[i] = p.Cz @ X + p.Dzq
+        return out * shift
+    Ts = c.Ts
+    N = _hold_divisor(h, Ts)
+    nd, delta = _split_delay(float(c.delay), Ts)
+    lifted = lift(loop)
+    # Pieces of one period [t_k, t_{k+1}): the h steps, the one holding t_k + delta split in two.
+    cuts = sorted({i * h for i in range(N)} | ({delta} if delta > 0 else set()) | {Ts})
+    pieces = []  # (start, length, step index i, command after the switch?)
+    for a0, a1 in zip(cuts[:-1], cuts[1:], strict=True):
+        if a1 - a0 > 1e-12 * Ts:
+            pieces.append((a0, a1 - a0, min(int(np.floor(a0 / h + 1e-9)), N - 1), a0 >= delta - 1e-12 * Ts))
+    B = np.hstack([Ba, Bq])
+    steps = {}
+    for _, length, _, _ in pieces:
+        key = round(length / Ts, 12)
+        if key not in steps:
+            steps[key] = _zoh(A, B, length)
+    for fi, fk in enumerate(f):
+        w = 2 * np.pi * fk
+        S, C = _lifted_phasors(loop, lifted, w)
+        c_new = C * np.exp(-1j * w * nd * Ts)        # c_{k-n}, acting from t_k + delta
+        c_old = C * np.exp(-1j * w * (nd + 1) * Ts)  # c_{k-n-1}, before it
+        x = S[:n].astype(complex)
+        acc = np.zeros((p.Cz.shape[0], nq), dtype=complex)
+        for a0, length, i, after in pieces:
+            a_now = c_new if after else c_old
+            q_now = np.exp(1j * w * i * h) * np.eye(nq)
+            if abs(a0 - i * h) <= 1e-12 * Ts:  # a communication point: record z(t_k + i h)
+                acc += (p.Cz @ x + p.Dza @ a_now + p.Dzq @ q_now) * np.exp(-1j * w * i * h)
+            E, G = steps[round(length / Ts, 12)]
+            x = E @ x + G[:, :na] @ a_now + G[:, na:] @ q_now
+        out[fi] = acc / N
+    return out * shift
+
+
+def continuous_inputs(loop: SampledDataLoop) -> tuple[str, ...]:
+    """Names of the system inputs that reach the continuous plant or a continuous output (``Bq``, ``Dzq``):
+    the ones the hold over ``input_hold`` acts on. The others are digital (sampled at ``t_k`` only)."""
+    p = loop.plant
+    reach = np.any(p.Bq != 0, axis=0) | np.any(p.Dzq != 0, axis=0)
+    return tuple(name for name, r in zip(p.inputs, reach, strict=True) if r)
 
 
 def digital_response(loop: SampledDataLoop, frequency_hz, inputs: list[int]) -> np.ndarray:
@@ -406,4 +516,5 @@ def digital_response(loop: SampledDataLoop, frequency_hz, inputs: list[int]) -> 
     N = lifted.A.shape[0]
     M = z[:, None, None] * np.eye(N) - lifted.A
     S = np.linalg.solve(M, np.broadcast_to(lifted.B_digital[:, inputs].astype(complex), (len(f), N, len(inputs))))
-    return lifted.K @ S + lifted.Kq[:, inputs]
+    advance = np.exp(1j * 2 * np.pi * f * loop.input_advance)[:, None, None]  # the held value q(t_n + tau)
+    return (lifted.K @ S + lifted.Kq[:, inputs]) * advance

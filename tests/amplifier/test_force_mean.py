@@ -176,10 +176,17 @@ def test_pythonfmu_mean_force_equals_the_linear_provider(tmp_path):
                           [(u if q == "u" else x)[k, a] for a, q in inputs.values()])
             slave.doStep(currentCommunicationPoint=k * H, communicationStepSize=H)
             fm.append(slave.getReal([vr[name] for name in names]))
+        # direct feedthrough of x only: a new x after the step moves F_mean by -k_x dx at once
+        slave.setReal([vr["axis_3.x"]], [x[-1, 2] + 1e-4])
+        moved = slave.getReal([vr["axis_3.F_mean"]])[0] - fm[-1][2]
         slave.terminate()
     finally:
         slave.freeInstance()
     fm = np.array(fm)
+    assert_allclose(moved, 455.33 * 1e-4, rtol=1e-9)
+    deps = {u.variable.name: {d.name for d in u.dependencies} for u in md.outputs}
+    assert deps["axis_3.F_mean"] == {"axis_3.x"}
+    assert md.modelVariables[[v.name for v in md.modelVariables].index("axis_3.F_mean")].unit == "N"
     scale = np.max(np.abs(lin))
     assert np.max(np.abs(np.array(y_lin)[:, rows_f] - lin)) > 0.05 * scale  # F_mean is not F here either
     assert np.max(np.abs(fm - lin)) <= 1e-12 * scale

@@ -39,8 +39,10 @@ def test_reproduce_sensitivity_row_equals_the_iso14839_command(built_examples, c
 def test_continuous_design_model_is_the_limit_of_the_sampled_loop(built_examples):
     """The delay-free continuous model of the evidence rows is built from the same parameters as the
     analytic loop: with the communication step and controller period shrunk to 10 us the sampled loop's
-    sensitivity converges to it (within 5 % up to 50 Hz), while at the real 200 us the modal loop differs by
-    far more (its lightly damped 23 Hz rigid-body mode is sensitive to the 1.5-sample loop delay)."""
+    sensitivity converges to it (within 5 % up to 50 Hz). The modal example at its declared, faithfully timed
+    configuration (200 us controller, 50 us step) is also within 5 % below 50 Hz but not equal: the sampled
+    loop keeps the DAC hold's half-sample delay (1.8 degrees at 50 Hz). (Under the co-simulation's old
+    timing, about 1.5 samples of loop delay, it differed by more than 20 %.)"""
     from orchestrator.analysis import analytic_sensitivity, system_loop
     from orchestrator.runners.hmbtr import continuous_sensitivity
 
@@ -52,4 +54,4 @@ def test_continuous_design_model_is_the_limit_of_the_sampled_loop(built_examples
         assert poles.real.max() < 0
         assert_allclose(analytic_sensitivity(fine, frequency_hz=f).S, S_c, rtol=0.05)
     coarse = analytic_sensitivity(system_loop(built_examples / "hmbtr_modal"), frequency_hz=f).S
-    assert np.abs(coarse - S_c).max() > 0.2 * np.abs(S_c).max()
+    assert 0.005 * np.abs(S_c).max() < np.abs(coarse - S_c).max() < 0.05 * np.abs(S_c).max()

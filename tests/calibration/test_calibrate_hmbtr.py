@@ -49,11 +49,13 @@ def test_housing_mode_is_found_with_its_frequency(hmbtr, tmp_path, capsys):
 
 
 def test_actuator_stiffness_change_is_found_within_10_percent(hmbtr, tmp_path, capsys):
-    k_x = -2.6 * LBF_IN  # the thesis's measured k_x (Table 8)
+    # The example's nominal k_x is now Table 8's measured -2.6 lbf/in (docs/validation_notes/hmbtr_timing.md);
+    # the "rig" has the project's magnetic-circuit estimate instead (eqs. 19-20, -2767 N/m).
+    k_x = -2767.0882259175146
+    assert abs(k_x / (-2.6 * LBF_IN)) > 6  # a real change from the nominal
     truth = {"amplifier.force_law": "linear", "amplifier.position_stiffness": k_x}
-    # The controller's bearing stiffness (~6e4 N/m) dwarfs k_x (2.8e3 N/m nominal): the change moves the
-    # closed-loop FRFs by only ~2 % RMS, so this dataset is quieter (0.2 %) for "after <= 20 % of before"
-    # to be reachable at all.
+    # The controller's bearing stiffness (~6e4 N/m) dwarfs k_x: the change moves the closed-loop FRFs by
+    # only a few % RMS, so this dataset is quieter (0.2 %) for "after <= 20 % of before" to be reachable.
     data = truth_dataset(hmbtr, tmp_path / "data", truth, noise=0.002)
     r = _calibrate(hmbtr, data, tmp_path / "cal", capsys)
     first = r["effects"][0]

@@ -107,6 +107,7 @@ def test_one_sensor_channel_reading_10_percent_low_is_found_on_that_channel(rig,
     assert r["verdict"].startswith("explained to the noise floor")
 
 
+@pytest.mark.slow
 def test_crosstalk_and_a_weak_nde_amplifier_together(rig, hmbtr, tmp_path, capsys):
     """8 % crosstalk into the DE sensor and the NDE axis delivering 82 %: both found, each where it is."""
     truth = {"rig_sensor.m_12": 0.08, "rig_actuator.m_22": 0.82}
@@ -125,6 +126,7 @@ def test_crosstalk_and_a_weak_nde_amplifier_together(rig, hmbtr, tmp_path, capsy
     assert "value at acceptance" in report and "jointly refitted" in report
 
 
+@pytest.mark.slow
 def test_effect_outside_the_library_is_partly_explained_at_its_band(rig, hmbtr, tmp_path, capsys):
     """A lead network in the sensor path (zero at 500 Hz, pole at 1 kHz): no candidate has phase lead in
     the sensor path, so the verdict must say a residual remains, and where."""

@@ -64,7 +64,7 @@ def synthetic_dataset(path, effect, seed, *, shapes, n_modes=8, damping=False):
         out.append(entry)
         if len(out) == n_modes:
             break
-    path.write_text(tomli_w.dumps({"kind": "modal", "condition": "supported", "modes": out}))
+    path.write_text(tomli_w.dumps({"kind": "modal_data", "condition": "supported", "modes": out}))
     return path
 
 
@@ -136,7 +136,7 @@ def test_cli_writes_an_augmented_rotor_that_reproduces_the_fit(tmp_path, capsys)
     ],
 )
 def test_bad_modal_datasets_give_one_line_errors(tmp_path, capsys, edit, field, message):
-    d = {"kind": "modal", "modes": [{"frequency_hz": 60.0, "uncertainty_hz": 0.1},
+    d = {"kind": "modal_data", "modes": [{"frequency_hz": 60.0, "uncertainty_hz": 0.1},
                                     {"frequency_hz": 180.0, "uncertainty_hz": 0.2}]}
     edit(d)
     p = tmp_path / "bad.toml"

@@ -13,6 +13,12 @@ def test_doctor_reports_every_check_ok_on_this_machine(capsys):
     assert result["ok"] is True
     names = {c["check"] for c in result["checks"]}
     assert {"import pythonfmu", "libpython shared library", "build + validate + step a tiny FMU"} <= names
+    by_name = {c["check"].split(":")[0]: c for c in result["checks"]}
+    native = by_name["native FMU"]
+    assert native["ok"] and "C host exit 0" in native["detail"]
+    # What a non-Python host sees of a pythonfmu FMU: the missing libpython, and that preloading it works.
+    py = next(c for c in result["checks"] if c["check"].startswith("pythonfmu FMU in a non-Python host"))
+    assert "_Py_" in py["detail"] and "with LD_PRELOAD=" in py["detail"] and py["detail"].endswith("exit 0")
 
 
 def test_build_fmus_builds_a_rotor_from_a_definition_and_prints_the_paths(tmp_path, rotor_model, capsys):

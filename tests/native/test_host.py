@@ -1,4 +1,4 @@
-"""A C host with no Python in the process (tests/native/host.c) runs the native rotor under ``env -i``.
+"""A C host with no Python in the process (fmus/native/c/host.c) runs the native rotor under ``env -i``.
 
 Checks: 20 of 20 runs exit 0; inside each run re-instantiation, two instances at once and reset reproduce
 the first run exactly (host.c's own checks); the outputs equal FMPy's on the same FMU and inputs.
@@ -13,7 +13,6 @@ import zipfile
 
 import numpy as np
 import pytest
-from conftest import HERE
 from fmpy import read_model_description
 from twin import run
 
@@ -26,7 +25,7 @@ N_STEPS, H = 300, 2e-4
 def host(tmp_path_factory):
     exe = tmp_path_factory.mktemp("host") / "host"
     cmd = [sys.executable, "-m", "ziglang", "cc", "-target", "x86_64-linux-gnu.2.17", "-std=c99", "-O2", "-Wall",
-           "-Wextra", "-Werror", f"-I{cc.C_DIR}", "-o", str(exe), str(HERE / "host.c"), "-ldl", "-lm"]
+           "-Wextra", "-Werror", f"-I{cc.C_DIR}", "-o", str(exe), str(cc.C_DIR / "host.c"), "-ldl", "-lm"]
     subprocess.run(cmd, check=True, capture_output=True, text=True)
     return exe
 

@@ -16,7 +16,7 @@ import math
 import numpy as np
 import pytest
 from numpy.testing import assert_allclose
-from test_host import host  # noqa: F401 - H1's C host fixture (tests/native/host.c)
+from test_host import host  # noqa: F401 - H1's C host fixture (fmus/native/c/host.c)
 from twin import Driven
 
 from fmus.amplifier import AmplifierParameters

@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from test_host import host  # noqa: F401 - H1's C host fixture (tests/native/host.c)
+from test_host import host  # noqa: F401 - H1's C host fixture (fmus/native/c/host.c)
 from twin import Driven
 
 from fmus.build import build_fmu

@@ -37,7 +37,7 @@ amplitude = 0.05
 units = "V/V"
 
 [stepped_sine]
-frequencies_hz = [30.0, 60.0, 200.0, 300.0]
+frequencies_hz = [30.0, 45.0, 70.0, 100.0, 150.0, 220.0, 330.0, 500.0]  # calibrate needs 8 points
 settle_cycles = 20
 settle_s = 0.3
 measure_cycles = 10
@@ -117,12 +117,15 @@ def test_identify_and_calibrate_on_an_external_cluster_equal_the_local_run(built
     system = tmp_path / "hmbtr"
     shutil.copytree(built_examples / "hmbtr", system)
     exp = _experiment(tmp_path)
-    local, _ = identify(exp, SystemSimulator(str(system), algorithm="gauss_seidel"), tmp_path / "local",
-                        scheduler=None, n_workers=2, progress=False)
+    # Ideal converters: the 16-bit ADC's quantization noise is larger than the response at some of these
+    # points with a 0.05 V excitation, and this test is about the cluster, not the converters.
+    ideal = (("controller.quantization", False),)
+    local, _ = identify(exp, SystemSimulator(str(system), algorithm="gauss_seidel", overrides=ideal),
+                        tmp_path / "local", scheduler=None, n_workers=2, progress=False)
 
     # A relative path, as a user types it: only the client's working directory resolves it.
     monkeypatch.chdir(tmp_path)
-    sim = SystemSimulator("hmbtr", algorithm="gauss_seidel")
+    sim = SystemSimulator("hmbtr", algorithm="gauss_seidel", overrides=ideal)
     out: dict = {}
 
     def remote():

@@ -8,7 +8,12 @@
    are the same discrete system, so the poles agree to rounding (asserted 1e-9; the issue asks 1 %).
    ``d = 0`` is the plain example on both sides (no FMU), nothing to compare: the smallest case is one step.
 2. Jacobi and Gauss-Seidel converge to the sampled-data reference (:mod:`orchestrator.reference`) as the
-   step shrinks, at first order (the plant's own coupling error is a hold over one step).
+   step shrinks. Gauss-Seidel in the example's order (controller, amplifier, rotor) with the rotor driven
+   by the amplifier's step-average force ``axis_k.F_mean`` converges at SECOND order: the rotor receives
+   the exact impulse of the force over the step it integrates; what is left is the force's shape inside
+   the step and the displacement held in the amplifier (O(h^2)). (Before F_mean, with the force held at
+   its start value, it was first order; the test asserted 1 then.) Jacobi converges at first order: the
+   rotor integrates each step with the amplifier's output of the step before (a one-step lag, O(h)).
 """
 
 import re
@@ -141,9 +146,10 @@ def test_sensor_transport_delay_equals_controller_extra_delay(built_examples, de
     assert dist.max() < 1e-9
 
 
-@pytest.mark.parametrize("algorithm", ["gauss_seidel", "jacobi"])
-def test_schemes_converge_to_the_reference_at_first_order(built_examples, algorithm):
-    """Worst relative pole distance to the reference at h = Ts/N, N = 4, 8, 16: halves with h."""
+@pytest.mark.parametrize("algorithm, order", [("gauss_seidel", 2), ("jacobi", 1)])
+def test_schemes_converge_to_the_reference(built_examples, algorithm, order):
+    """Worst relative pole distance to the reference at h = Ts/N, N = 4, 8, 16: falls as h^order
+    (module docstring: second order for Gauss-Seidel with the step-average force, first for Jacobi)."""
     with load_system(built_examples / "hmbtr", overrides=LINEAR) as system:
         ref = _band_poles(np.exp(continuous_poles(reference_from_system(system)) * TS), TS)
     errors = []
@@ -153,4 +159,4 @@ def test_schemes_converge_to_the_reference_at_first_order(built_examples, algori
     print(f"{algorithm}: worst pole distance {[f'{e:.3e}' for e in errors]} at N = 4, 8, 16; "
           f"observed order {[f'{p:.2f}' for p in orders]}")
     assert errors[-1] < errors[0]
-    assert np.all((orders > 0.8) & (orders < 1.25))
+    assert np.all((orders > order - 0.2) & (orders < order + 0.25))

@@ -80,46 +80,51 @@ def _poles_hz(loop, h):
     return s, np.abs(s.imag) / (2 * np.pi), -s.real / np.abs(s)
 
 
-def test_jacobi_delays_destabilize_the_bending_mode_at_200_us(built_examples):
+def test_jacobi_delays_destabilize_the_loop_at_200_us(built_examples):
     """Jacobi adds one macro step on each of the three loop connections (sensor, command, force) on top
-    of the physical loop: at 200 us the loop is unstable, the ~480 Hz bending mode among the growing
-    modes. Gauss-Seidel with the controller first keeps only the plant's own coupling error (the force
-    held over the rotor's step), which moves that mode's damping by less than 0.01 (the physical loop has
-    zeta ~ 0.001)."""
+    of the physical loop: at 200 us the loop is unstable (a growing mode near 250 Hz, where the PID's
+    phase lead is spent). Gauss-Seidel with the controller first keeps only the plant's own coupling
+    error, so the 479 Hz bending mode's damping ratio is within 3e-4 of its fine-step value."""
     system = load_system(built_examples / "hmbtr", overrides=LINEAR)
     jac = loop_from_system(system, step_size=TS, algorithm="jacobi")
     gs = loop_from_system(system, step_size=TS, algorithm="gauss_seidel")
+    fine = loop_from_system(system, step_size=TS / 16, algorithm="gauss_seidel")
     system.close()
-    _, f_j, z_j = _poles_hz(jac, TS)
-    bending = (f_j > 440) & (f_j < 500)
-    assert z_j[bending].min() < 0 and np.abs(jac.poles()).max() > 1.001   # Jacobi: unstable
-    _, f_g, z_g = _poles_hz(gs, TS)
-    bending = (f_g > 440) & (f_g < 500)
-    assert abs(z_g[bending].min()) < 0.01   # Gauss-Seidel: near the physical 0.001
+    p = jac.poles()
+    k = np.argmax(np.abs(p))
+    assert np.abs(p[k]) > 1.0005 and 200 < abs(np.angle(p[k])) / (2 * np.pi * TS) < 300
+    assert np.abs(gs.poles()).max() < 1.0
+
+    def bending(loop, h):
+        _, f, z = _poles_hz(loop, h)
+        return z[(f > 440) & (f < 520)].min()
+
+    assert abs(bending(gs, TS) - bending(fine, TS / 16)) < 3e-4
 
 
-def test_gauss_seidel_converges_at_first_order_as_the_step_shrinks(built_examples):
-    """The bending mode's damping ratio at h = Ts/N for N = 2, 4, 8: the coupling error halves with h
-    (first order: ratio of successive differences ~ 2), from either side depending on the plant order."""
+def test_gauss_seidel_converges_at_second_order_as_the_step_shrinks(built_examples):
+    """The bending mode's damping ratio at h = Ts/N for N = 1, 2, 4, 8: with the controller first and the
+    amplifier's step-averaged force (axis_k.F_mean) into the rotor the coupling error falls as h^2 (ratio
+    of successive differences ~ 4)."""
     system = load_system(built_examples / "hmbtr", overrides=LINEAR)
     zetas = []
-    for N in (2, 4, 8, 16):
+    for N in (1, 2, 4, 8):
         _, f, z = _poles_hz(loop_from_system(system, step_size=TS / N, algorithm="gauss_seidel"), TS / N)
-        zetas.append(z[(f > 440) & (f < 500)].min())
+        zetas.append(z[(f > 440) & (f < 520)].min())
     system.close()
     d = np.diff(zetas)
     ratios = d[:-1] / d[1:]
-    assert np.all((ratios > 1.5) & (ratios < 3.0)), zetas
+    assert np.all((ratios > 3.0) & (ratios < 5.0)), zetas
 
 
 def test_run_levitates_the_rotor_from_an_offset(built_examples):
     """Nominal (nonlinear force law, current limits, 16-bit converters) from 0.1 mm off centre, with the
-    example's declared scheme, order and step (Ts/4)."""
+    example's declared scheme, order and step (Ts/2)."""
     system = load_system(built_examples / "hmbtr", parameter_set="levitation")
     h = system.structure.step_size
-    assert abs(h - TS / 4) < 1e-12 and system.structure.algorithm == "gauss_seidel"
+    assert abs(h - TS / 2) < 1e-12 and system.structure.algorithm == "gauss_seidel"
     r = simulate(system, stop_time=0.5, step_size=h, algorithm="gauss_seidel")
     system.close()
     y = np.column_stack([r["y_DE_x"], r["y_NDE_x"]]) / 8000.0  # sensor volts -> m
     assert np.abs(y[0]).max() > 5e-5          # it did start off centre
-    assert np.abs(y[-1000:]).max() < 5e-6     # last 50 ms within 5 um of centre
+    assert np.abs(y[-500:]).max() < 5e-6      # last 50 ms within 5 um of centre

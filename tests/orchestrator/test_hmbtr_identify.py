@@ -1,7 +1,8 @@
 """System identification in co-simulation on examples/hmbtr agrees with the analytic closed loop.
 
 Criterion of issue 4: within 0.5 dB and 3 degrees wherever coherence > 0.95, 5 Hz .. 1 kHz. Linear regime
-(linear force law, bidirectional coil currents, ideal converters), Gauss-Seidel at the controller period.
+(linear force law, bidirectional coil currents, ideal converters), Gauss-Seidel at the experiments' step
+(the SSD's declared step, half the controller period).
 """
 
 import dataclasses
@@ -51,8 +52,9 @@ def test_plant_recovered_from_closed_loop_multisine_matches_open_loop_model(buil
     from orchestrator.open_loop import controller_frf, plant_loop
 
     est, _ = _identified_vs_model(built_examples, "multisine.toml")
+    h = load_experiment(built_examples / "hmbtr" / "experiments" / "multisine.toml").step_size
     system = load_system(built_examples / "hmbtr", overrides=dict(LINEAR))
-    spec = loop_from_system(system, step_size=2e-4, algorithm="gauss_seidel")
+    spec = loop_from_system(system, step_size=h, algorithm="gauss_seidel")
     system.close()
     ks = float(spec.component("controller").parameters["sensor_gain"])
     K = controller_frf(spec, "controller", est.frequency_hz, inputs=["ch_1.y", "ch_2.y"],
@@ -63,7 +65,7 @@ def test_plant_recovered_from_closed_loop_multisine_matches_open_loop_model(buil
     # In the loop the controller (stepped first) hands the amplifier, for the step from t_k, the command it
     # computed from y(t_k); plant_loop's command inputs are Gauss-Seidel system inputs, handed for that step
     # at their t_{k+1} value. The loop's plant is therefore plant_loop's one step later: z G.
-    G = G * np.exp(2j * np.pi * est.frequency_hz * 2e-4)[:, None, None]
+    G = G * np.exp(2j * np.pi * est.frequency_hz * h)[:, None, None]
     recovered = FrfEstimate(est.frequency_hz, G, est.coherence, ("exc_DE_x", "exc_NDE_x"),
                             ("y_DE_x", "y_NDE_x"), kind="recovered")
     plant = plant_loop(spec, "controller", commands={"exc_DE_x": "ch_1.u", "exc_NDE_x": "ch_2.u"},
@@ -93,7 +95,7 @@ def test_runup_with_standard_unbalance_follows_the_analytic_unbalance_response(b
     sim = SystemSimulator(str(built_examples / "hmbtr"), overrides=LINEAR, algorithm="gauss_seidel")
     resp = run_experiment(exp, sim, scheduler="serial", progress=False)
     system = load_system(built_examples / "hmbtr", overrides=dict(LINEAR))
-    ss = loop_from_system(system, step_size=2e-4, algorithm="gauss_seidel").state_space()
+    ss = loop_from_system(system, step_size=exp.step_size, algorithm="gauss_seidel").state_space()
     system.close()
     f = resp.speed_hz
     H = frequency_response(ss, f)[:, :, list(ss.input_labels).index("F_NDE_x")]

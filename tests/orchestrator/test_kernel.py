@@ -269,9 +269,52 @@ def test_kernel_is_compiled_once_per_source_into_the_cache_and_errors_are_one_li
 
 @pytest.mark.parametrize("target", ["x86_64-windows-gnu", "x86_64-macos", "aarch64-macos", "aarch64-linux-gnu"])
 def test_kernel_sources_compile_warning_free_for_the_other_platforms(tmp_path, target):
+    import subprocess
+    import sys
+
     from orchestrator.kernel import build
 
+    # Compile only (-c): a shared library for another platform would first build that platform's libc stubs
+    # (minutes on a fresh machine); the sources' portability is what is checked here.
+    flags = [f for f in build.FLAGS if f not in ("-shared", "-fPIC")]
     for source in (build.SOURCE, build.SOURCE.with_name("statespace.c")):
-        out = tmp_path / f"{source.stem}-{target}.bin"
-        build._compile(source, target, out)  # -Wall -Wextra -Werror: a warning fails
+        out = tmp_path / f"{source.stem}-{target}.o"
+        cmd = [sys.executable, "-m", "ziglang", "cc", "-target", target, "-c", *flags, "-o", str(out), str(source)]
+        proc = subprocess.run(cmd, capture_output=True, text=True, timeout=300, check=False)
+        assert proc.returncode == 0, proc.stderr  # -Wall -Wextra -Werror: a warning fails
         assert out.stat().st_size > 1000
+
+
+@pytest.fixture(scope="module")
+def switch_fmu(tmp_path_factory):
+    """The Integer/Boolean test FMU of tests/reliability (n_out = 2 n, on_out = not on, y = +-n)."""
+    from pathlib import Path
+
+    from pythonfmu import FmuBuilder
+
+    script = Path(__file__).parents[1] / "reliability" / "fmu_sources" / "Switch.py"
+    return Path(FmuBuilder.build_FMU(script, dest=tmp_path_factory.mktemp("switch")))
+
+
+@pytest.mark.parametrize("algorithm", ["jacobi", "gauss_seidel"])
+def test_integer_and_boolean_connections_equal_the_python_path(tmp_path, switch_fmu, algorithm):
+    io = [connector("n", "input", "Integer"), connector("on", "input", "Boolean"),
+          connector("n_out", "output", "Integer"), connector("on_out", "output", "Boolean"),
+          connector("y", "output")]
+    path = write_ssd(tmp_path / "switch", [component("s1", switch_fmu, io), component("s2", switch_fmu, io)], [
+        connection("n", "s1.n"), connection("on", "s1.on"), connection("s1.n_out", "s2.n"),
+        connection("s1.on_out", "s2.on"), connection("s2.y", "y"), connection("s2.n_out", "n_out")],
+        system_connectors=[connector("n", "input", "Integer"), connector("on", "input", "Boolean"),
+                           connector("y", "output"), connector("n_out", "output", "Integer")])
+    system = load_system(path)
+    n = 24
+    u = np.column_stack([np.arange(n + 1) % 7 - 3, np.arange(n + 1) % 3 == 0]).astype(float)
+    record = ["y", "n_out", "s1.n_out", "s1.on_out"]
+    py = _run(system, kernel=False, algorithm=algorithm, n_steps=n, inputs=u, record=record)
+    c = _run(system, kernel=True, algorithm=algorithm, n_steps=n, inputs=u, record=record)
+    for a, b in zip(py, c, strict=True):
+        assert_array_equal(_bits(a), _bits(b))
+    rows = c[1]
+    # s1 steps with the system inputs of t_{n+1} (Gauss-Seidel) or t_n (Jacobi): n_out = 2 n after the step
+    assert_array_equal(rows[1:, 2], 2 * u[1:, 0] if algorithm == "gauss_seidel" else 2 * u[:-1, 0])
+    assert np.count_nonzero(rows[:, 0]) > n // 2 and set(np.unique(rows[:, 3])) <= {0.0, 1.0}

@@ -117,7 +117,6 @@ def test_runner_uses_the_poles_and_reports_the_settle_time_per_point():
     est = run_experiment(_experiment("auto", 0.0), sim, scheduler="serial", progress=False)
     ref = np.asarray(control.frequency_response(sys, 2 * np.pi * est.frequency_hz).complex).reshape(-1)
     np.testing.assert_allclose(est.H[:, 0, 0], ref, rtol=0.01)
-    by_f = {r["frequency_hz"]: r for r in est.settling}
     assert all(r["settled"] and r["extensions"] == 0 for r in est.settling)
     # The onset of the sine rings the lightly damped mode (tau = 0.53 s) at every frequency (above the
     # mode the ringing is large against the steady response), so every point needs several tau.

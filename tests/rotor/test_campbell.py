@@ -102,9 +102,8 @@ def test_ross_compressor_conversion_matches_ross_at_a_table_speed(compressor):
 
     import ross as rs
 
-    from fmus.rotor.modal import modes
-
     from fmus.rotor._threads import single_thread_blas
+    from fmus.rotor.modal import modes
 
     w = 6000 * RPM
     with warnings.catch_warnings(), single_thread_blas():  # ROSS's threaded eig is 10x slower here
@@ -159,3 +158,25 @@ def test_critical_speeds_do_not_move_with_the_speed_grid(compressor):
     assert a.critical_speeds_rpm.size == b.critical_speeds_rpm.size >= 1
     assert_allclose(a.critical_speeds_rpm, b.critical_speeds_rpm, rtol=1e-4)
     assert_allclose(a.backward_crossings_rpm, b.backward_crossings_rpm, rtol=1e-4)
+
+
+@pytest.mark.slow
+def test_ross_amb_rotor_critical_speeds_are_genuine():
+    """ROSS's AMB rotor example: the plain Ritz diagram with eigenvalue tracking reported a phantom at
+    1357 rpm; each critical speed must now be a forward 1X resonance of the full solve."""
+    import warnings
+
+    rs = pytest.importorskip("ross")
+    from ross_convert import from_ross
+
+    from fmus.rotor.modal import modes
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        m = from_ross(rs.rotor_amb_example())
+    res = campbell(m, np.linspace(0, 10000, 21) * RPM, n_modes=12)
+    assert res.critical_speeds_rpm.size >= 1
+    assert not np.any(np.abs(res.critical_speeds_rpm - 1357.1) < 100)
+    for c in np.concatenate([res.critical_speeds_rpm, res.backward_crossings_rpm]):
+        full = modes(m, c * RPM)
+        assert np.min(np.abs(full.frequency_hz - c / 60)) < 1e-4 * c / 60

@@ -57,7 +57,7 @@ typedef struct {
     double mean[2][N_AXES];      /* their averages over the last step [A] (present values before a step) */
     double mean_sq[2][N_AXES];   /* averages of their squares [A^2] */
     double cached_h, decay;      /* exp(-omega h) of the last step size */
-    double w1, w2;               /* (1 - e^{-omega h})/(omega h), (1 - e^{-2 omega h})/(2 omega h) */
+    double w1, var;              /* w1 = (1 - e^{-omega h})/(omega h); var = (1 - e^{-2 omega h})/(2 omega h) - w1^2 */
     int ready;                   /* exitInitializationMode done */
 } Amp;
 
@@ -80,14 +80,14 @@ static double amp_slope(const AmpParams *p, double i, double target)
 }
 
 /* Current [A] after h [s] from i0 towards the held command target (CurrentLoop.step_with_means, one coil);
- * *mean [A] and *mean_sq [A^2]: the averages of i and i^2 over the step (w1, w2 as in Amp). */
+ * *mean [A] and *mean_sq [A^2]: the averages of i and i^2 over the step (w1, var as in Amp). */
 static double amp_coil_step(const AmpParams *p, double i0, double target, double h, double decay, double w1,
-                            double w2, double *mean, double *mean_sq)
+                            double var, double *mean, double *mean_sq)
 {
     double diff = i0 - target;
     if (h > 0) {
         *mean = target + diff * w1;
-        *mean_sq = target * target + diff * (2.0 * target * w1 + diff * w2);
+        *mean_sq = *mean * *mean + diff * diff * var; /* mean^2 + the variance over the step */
     } else {
         *mean = i0;
         *mean_sq = i0 * i0;
@@ -301,13 +301,13 @@ fmi2Status model_do_step(rc_instance *inst, double t, double h)
         m->decay = exp(-p->omega * h);
         double z = p->omega * h; /* expm1: no cancellation for small omega h (as CurrentLoop._mean_weights) */
         m->w1 = h > 0 ? -expm1(-z) / z : 0.0;
-        m->w2 = h > 0 ? -expm1(-2.0 * z) / (2.0 * z) : 0.0;
+        m->var = h > 0 ? -expm1(-2.0 * z) / (2.0 * z) - m->w1 * m->w1 : 0.0;
     }
     for (int k = 0; k < N_AXES; k++) {
         double ic = p->ka * inst->r[m->vr_u[k]];
         double t1 = amp_command(p, ic), t2 = amp_command(p, -ic); /* ib + (-ic) == ib - ic exactly */
-        m->i[0][k] = amp_coil_step(p, m->i[0][k], t1, h, m->decay, m->w1, m->w2, &m->mean[0][k], &m->mean_sq[0][k]);
-        m->i[1][k] = amp_coil_step(p, m->i[1][k], t2, h, m->decay, m->w1, m->w2, &m->mean[1][k], &m->mean_sq[1][k]);
+        m->i[0][k] = amp_coil_step(p, m->i[0][k], t1, h, m->decay, m->w1, m->var, &m->mean[0][k], &m->mean_sq[0][k]);
+        m->i[1][k] = amp_coil_step(p, m->i[1][k], t2, h, m->decay, m->w1, m->var, &m->mean[1][k], &m->mean_sq[1][k]);
     }
     amp_write_outputs(inst, m, p);
     return fmi2OK;

@@ -26,6 +26,11 @@ PATHS = ("sensor", "actuator")
 PATH_WORDS = {"sensor": "sensor path", "actuator": "actuator command path"}
 
 
+def spliceable(spec) -> bool:
+    """A Gauss-Seidel :class:`LoopSpec` (other calibration models, e.g. the PMB one, have no wiring)."""
+    return isinstance(spec, LoopSpec) and spec.algorithm == "gauss_seidel"
+
+
 def _ends(spec: LoopSpec, path: str) -> tuple[set, set]:
     """(source components, destination components) of ``path``."""
     ctl = {c.name for c, _, _ in spec.tagged("sensor_gain")}
@@ -50,7 +55,7 @@ def channel_label(spec: LoopSpec, path: str, j: int) -> str:
 
 def channel_targets(spec: LoopSpec, path: str, *, common: bool = False) -> list[Target]:
     """One target per channel of ``path`` (plus one for every channel with one value if ``common``)."""
-    if spec.algorithm != "gauss_seidel":
+    if not spliceable(spec):
         return []
     conns = path_connections(spec, path)
     targets = [Target(channel_label(spec, path, j), {"path": path, "channels": (j,)}) for j in range(len(conns))]

@@ -2,7 +2,7 @@
 spliced into the sensor path (a sensor reading a fraction of the other axis's motion)."""
 
 from orchestrator.calibration.candidates import Candidate, ParameterSpec, Target, register
-from orchestrator.calibration.candidates._splice import PATH_WORDS, path_connections, set_values
+from orchestrator.calibration.candidates._splice import PATH_WORDS, path_connections, set_values, spliceable
 
 LIMIT = 0.5  # |coupling| searched
 
@@ -11,7 +11,7 @@ class _Crosstalk(Candidate):
     path = ""
 
     def targets(self, spec):
-        if spec.algorithm != "gauss_seidel" or len(path_connections(spec, self.path)) != 2:
+        if not spliceable(spec) or len(path_connections(spec, self.path)) != 2:
             return []
         return [Target(f"{PATH_WORDS[self.path]}, channels 1 and 2", {"path": self.path})]
 

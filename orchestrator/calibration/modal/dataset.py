@@ -1,8 +1,9 @@
 """Modal datasets: measured natural frequencies (with uncertainty), optional damping, whirl, speed and
 mode-shape components at named stations (format in docs/data-formats.md, "Modal datasets").
 
-A dataset is a TOML file (or a directory holding ``dataset.toml``) with ``kind = "modal"``. Every bad value is
-a one-line :class:`~fmus.errors.DefinitionError` naming the file and the field.
+A dataset is a TOML file (or a directory holding ``dataset.toml``) with ``kind = "modal_data"`` (not
+``"modal"``, which is a modal state-space rotor file). Every bad value is a one-line
+:class:`~fmus.errors.DefinitionError` naming the file and the field.
 """
 
 from __future__ import annotations
@@ -100,8 +101,10 @@ def read_modal_dataset(path) -> ModalDataset:
         raise DefinitionError(file, None, "not a UTF-8 text file") from None
     except tomllib.TOMLDecodeError as exc:
         raise DefinitionError(file, None, f"invalid TOML: {exc}") from None
-    if data.get("kind") != "modal":
-        raise DefinitionError(file, "kind", f"must be 'modal' for a modal dataset, got {data.get('kind')!r}")
+    if data.get("kind") != "modal_data":
+        hint = " (that is a rotor file)" if data.get("kind") in ("fe", "modal") else ""
+        raise DefinitionError(file, "kind",
+                              f"must be 'modal_data' for a modal dataset, got {data.get('kind')!r}{hint}")
     allowed = {"kind", "name", "description", "condition", "speed_rpm", "modes", "source"}
     for k in data:
         if k not in allowed:

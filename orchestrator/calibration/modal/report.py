@@ -82,6 +82,7 @@ def result_json(result: UpdateResult, data: ModalDataset, **extra) -> dict:
                      "indistinguishable_from": [{"type": c, "target": t, "chi2": x} for c, t, x in a.alternatives]}
                     for a in result.accepted],
         "rejected": [{"type": c, "target": t, "reason": r} for c, t, r in result.rejected],
+        "rounds": [[{"type": c, "target": t, "chi2": x} for c, t, x in r[:10]] for r in result.rounds],
         "notes": list(result.notes),
         "status": result.status,
         "residual_left": result.residual_left,
