@@ -106,6 +106,7 @@ class CouplingReport:
     held_inputs: tuple[str, ...] = ()  # continuous system inputs, held over the step in the reference
     digital_inputs: tuple[str, ...] = ()  # system inputs only the controller samples
     lagged_outputs: tuple[str, ...] = ()  # pass-through outputs recorded one step late (record_lags)
+    identified: dict = field(default_factory=dict)  # components identified by co-simulation (no provider)
 
     @property
     def passed(self) -> bool:
@@ -120,8 +121,7 @@ class CouplingReport:
             "system_inputs": {
                 "treatment": "held over the macro step",
                 "hold_s": self.step_size,
-                "value_held": ("q(t_{n+1}) over [t_n, t_n + h) (gauss-seidel sets the inputs of t_{n+1} "
-                               "before the components step)" if input_value_at(self.algorithm) == "end"
+                "value_held": ("q(t_{n+1}) over [t_n, t_n + h)" if input_value_at(self.algorithm) == "end"
                                else "q(t_n) over [t_n, t_n + h)"),
                 "why": "the master defines a system input at its communication points and holds it over the "
                        "step; the reference applies the same held input to the continuous plant",
@@ -132,6 +132,10 @@ class CouplingReport:
                 "treatment": "sampled at the communication points, as the master records them",
                 "recorded_one_step_late": list(self.lagged_outputs),
             },
+            "identified_components": dict(self.identified),
+            "note": (f"components {', '.join(sorted(self.identified))} have no linear provider: the co-simulation "
+                     "side uses a model identified by co-simulating them, so the errors include that "
+                     "identification's error, not only the coupling's") if self.identified else "",
             "reference_spectral_radius": self.reference_spectral_radius,
             "cosim_spectral_radius": self.cosim_spectral_radius,
             "channels": [asdict(c) for c in self.channels],
@@ -165,14 +169,18 @@ def _db_deg(ratio: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 def cosim_model(system, step_size: float, algorithm: str):
-    """The analytic model of the co-simulation at ``step_size`` [s] with ``algorithm``: ``(ss, poles)``, the
-    N-periodic system of the co-simulation (:class:`orchestrator.linear_system.PeriodicSystem`) and its
-    poles as macro-step eigenvalues (``dt = h``)."""
+    """The analytic model of the co-simulation at ``step_size`` [s] with ``algorithm``: ``(ss, poles,
+    identified)``, the N-periodic system of the co-simulation (:class:`orchestrator.linear_system.
+    PeriodicSystem`), its poles as macro-step eigenvalues (``dt = h``) and ``{component: summary}`` of the
+    components that have no linear provider and were identified by co-simulation (the comparison then
+    includes that identification's error, not only the coupling's)."""
     from orchestrator.linear_providers import loop_from_system
 
     try:
         loop = loop_from_system(system, step_size=step_size, algorithm=algorithm)
-        return loop.periodic_system(), loop.poles()
+        identified = {c.name: c.metadata["identified"] for c in loop.components
+                      if "identified" in (c.metadata or {})}
+        return loop.periodic_system(), loop.poles(), identified
     except RotorcosimError as exc:
         raise CouplingCheckError(f"no analytic model of the co-simulation at h = {step_size:g} s "
                                  f"({algorithm}): {exc}") from None
@@ -257,7 +265,7 @@ def check_coupling(system, *, step_size: float, algorithm: str, tolerances: Tole
     ref_s = continuous_poles(ref)
     f = frequency_grid(ref_s, tolerances.fmin, tolerances.fmax, points)
     H_ref = record_response(ref, f, output_lag=[lags.get(z, 0) for z in ref.plant.outputs])
-    ss, zc = cosim_model(system, step_size, algorithm)
+    ss, zc, identified = cosim_model(system, step_size, algorithm)
     H_cos, cin, cout = _cosim_frf(ss, f)
     channels, err_db, err_deg = [], [], []
     scale = np.abs(H_ref).max(axis=0)  # (n_z, n_q)
@@ -288,7 +296,7 @@ def check_coupling(system, *, step_size: float, algorithm: str, tolerances: Tole
         np.array(err_db).T if err_db else np.zeros((len(f), 0)),
         np.array(err_deg).T if err_deg else np.zeros((len(f), 0)),
         held, tuple(q for j, q in enumerate(ref.plant.inputs) if q not in held and np.any(ref.plant.Drq[:, j])),
-        tuple(z for z in ref.plant.outputs if lags.get(z)))
+        tuple(z for z in ref.plant.outputs if lags.get(z)), identified)
 
 
 def input_value_at(algorithm: str) -> str:
@@ -363,7 +371,7 @@ def candidate_steps(reference, declared: float | None, divisors=DIVISORS) -> lis
 
 
 def largest_passing_step(system, algorithm: str, *, tolerances: Tolerances = Tolerances(), reference=None,
-                         declared: float | None = None, points: int = 200, divisors=DIVISORS) -> dict:
+                         declared: float | None = None, points: int = 400, divisors=DIVISORS) -> dict:
     """The largest ``h = Ts / N`` (``N`` in ``divisors``, default :data:`DIVISORS`) at which ``algorithm``
     passes.
 

@@ -138,21 +138,22 @@ def _amp_build(params: Mapping, h: float, fmu: Path) -> DiscreteComponent:
     wa = 2 * np.pi * p.bandwidth_hz
     ad = np.exp(-wa * h)
     # F_mean: the force averaged over the step with u and x held. The current i(s) = i* + (i_n - i*) e^{-wa s}
-    # (i* = k_a u) has the mean i* + (i_n - i*) (1 - ad) / (wa h); on the state after the step,
-    # i_n - i* = (i_{n+1} - i*) / ad, so mean = g i_{n+1} + (1 - g) i* with g = (e^{wa h} - 1) / (wa h).
-    g = np.expm1(wa * h) / (wa * h)
+    # (i* = k_a u) has the mean m_{n+1} = c1 i_n + (1 - c1) i*, c1 = (1 - ad) / (wa h), carried as a second
+    # state per axis: well conditioned for any wa h (an ideal current source, wa h >> 1, gives m = i*).
+    c1 = -np.expm1(-wa * h) / (wa * h)
     n = len(axes)
-    A, B = np.eye(n) * ad, np.zeros((n, len(ins)))
-    C, D = np.zeros((len(outs), n)), np.zeros((len(outs), len(ins)))
+    A = np.block([[np.eye(n) * ad, np.zeros((n, n))], [np.eye(n) * c1, np.zeros((n, n))]])
+    B = np.zeros((2 * n, len(ins)))
+    C, D = np.zeros((len(outs), 2 * n)), np.zeros((len(outs), len(ins)))
     for k, ax in enumerate(axes):
         B[k, ins.index(f"{ax}.u")] = (1 - ad) * p.amplifier_gain
-        for name, c, d in ((f"{ax}.F", k_i, -k_x), (f"{ax}.F_mean", k_i * g, -k_x), (f"{ax}.i_c", 1.0, 0.0),
-                           (f"{ax}.i_1", 1.0, 0.0), (f"{ax}.i_2", -1.0, 0.0)):
+        B[n + k, ins.index(f"{ax}.u")] = (1 - c1) * p.amplifier_gain
+        for name, state, c, d in ((f"{ax}.F", k, k_i, -k_x), (f"{ax}.F_mean", n + k, k_i, -k_x),
+                                  (f"{ax}.i_c", k, 1.0, 0.0), (f"{ax}.i_1", k, 1.0, 0.0),
+                                  (f"{ax}.i_2", k, -1.0, 0.0)):
             if name in outs:
-                C[outs.index(name), k] = c
+                C[outs.index(name), state] = c
                 D[outs.index(name), ins.index(f"{ax}.x")] = d
-        if f"{ax}.F_mean" in outs:
-            D[outs.index(f"{ax}.F_mean"), ins.index(f"{ax}.u")] = k_i * (1 - g) * p.amplifier_gain
     return DiscreteComponent("amplifier", A, B, C, D, ins, outs)
 
 

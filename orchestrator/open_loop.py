@@ -71,6 +71,9 @@ def controller_frf(spec: LoopSpec, controller: str, frequency_hz, *, inputs: lis
     """
     _check_gs(spec)
     c = spec.component(controller).linear(spec.step_size)
+    if c.period > 1:
+        raise WiringError(f"open-loop split: controller {controller!r} samples every {c.period} communication "
+                          "steps (periodic, no FRF of its own at this step); use a step equal to its period")
     cols = [c.inputs.index(n) for n in inputs]
     rows = [c.outputs.index(n) for n in outputs]
     A, B, C, D = c.A, c.B[:, cols] / input_scale, c.C[rows], c.D[np.ix_(rows, cols)] / input_scale

@@ -39,10 +39,12 @@ class Band:
     channels: tuple[str, ...]
     error: float        # the error metric on these lines
     floor_error: float  # the metric pure noise would give on them
+    peak_hz: float = float("nan")  # centre of the block with the largest excess
 
     def describe(self) -> str:
+        peak = f", largest near {self.peak_hz:.4g} Hz" if np.isfinite(self.peak_hz) else ""
         return (f"residual {self.error:.3g} ({self.error / self.floor_error:.1f} x the noise floor) remains at "
-                f"{self.f_lo:.4g}-{self.f_hi:.4g} Hz on channels {', '.join(self.channels)}")
+                f"{self.f_lo:.4g}-{self.f_hi:.4g} Hz{peak} on channels {', '.join(self.channels)}")
 
 
 @dataclass(frozen=True)
@@ -62,7 +64,7 @@ class Verdict:
         return {"verdict": self.kind, "text": self.text, "at_noise_floor": self.at_floor,
                 "error": self.error, "noise_floor_error": self.floor_error,
                 "chi2_per_dof": self.chi2_per_dof, "p_value": self.p_value,
-                "bands": [{"f_lo_hz": b.f_lo, "f_hi_hz": b.f_hi, "channels": list(b.channels),
+                "bands": [{"f_lo_hz": b.f_lo, "f_hi_hz": b.f_hi, "peak_hz": b.peak_hz, "channels": list(b.channels),
                            "error": b.error, "noise_floor_error": b.floor_error} for b in self.bands]}
 
 
@@ -97,23 +99,27 @@ def unexplained_bands(res: Residual, floor: NoiseFloor, *, alpha: float = ALPHA)
             mask = np.zeros(res.log_ratio.shape, bool)
             mask[s:s + size, c] = True
             m = floor.data_dof(mask)
-            if m and p_excess(floor.chi2(res.log_ratio, mask), m, floor) < level:
-                spans.append((s, s + size - 1, {c}))
+            q = floor.chi2(res.log_ratio, mask)
+            if m and p_excess(q, m, floor) < level:
+                spans.append((s, s + size - 1, {c}, q / m))
     spans.sort(key=lambda t: t[0])
     merged: list[list] = []
-    for lo, hi, chans in spans:
+    for lo, hi, chans, excess in spans:
         if merged and lo <= merged[-1][1] + 1:
             merged[-1][1] = max(merged[-1][1], hi)
             merged[-1][2] |= chans
+            if excess > merged[-1][4]:
+                merged[-1][3:5] = [(lo, hi), excess]
         else:
-            merged.append([lo, hi, set(chans)])
+            merged.append([lo, hi, set(chans), (lo, hi), excess])
     f = res.frequency_hz
     bands = []
-    for lo, hi, chans in merged:
+    for lo, hi, chans, (plo, phi), _ in merged:
         cols = sorted(chans)
         lr, w, var = (a[lo:hi + 1][:, cols] for a in (res.log_ratio, res.weights, floor.variance))
         bands.append(Band(float(f[lo]), float(f[hi]), tuple(_label(res.channels[c]) for c in cols),
-                          float(np.sqrt(np.mean(w * np.abs(lr) ** 2))), float(np.sqrt(np.mean(w * 2 * var)))))
+                          float(np.sqrt(np.mean(w * np.abs(lr) ** 2))), float(np.sqrt(np.mean(w * 2 * var))),
+                          float(np.sqrt(f[plo] * f[phi]))))
     return tuple(bands)
 
 

@@ -89,9 +89,11 @@ def run(args) -> dict:
         from orchestrator.calibration.noise import from_dataset
 
         if dataset.kind == "timeseries":
-            # H1 from Welch averaging: the coherence and the number of segments give each line's variance
-            # (the 8 non-overlapping segments: the overlapped ones are not independent, conservative).
-            noise = from_dataset(data, averages=TIMESERIES_SEGMENTS, noise_relative=dataset.noise_relative,
+            # H1 from Welch averaging: the coherence and the number of averages give each line's variance.
+            # 2 S - 1 Hann segments at 50 % overlap are worth (2 S - 1) / (1 + 2 * 0.167^2) independent ones
+            # (Welch 1967: the overlap correlation of the Hann window is 0.167).
+            n_eff = int((2 * TIMESERIES_SEGMENTS - 1) / (1 + 2 * 0.167 ** 2))
+            noise = from_dataset(data, averages=n_eff, noise_relative=dataset.noise_relative,
                                  file=str(Path(dataset.path) / "dataset.toml"))
         else:
             noise = from_dataset(data, averages=dataset.averages, noise_relative=dataset.noise_relative,

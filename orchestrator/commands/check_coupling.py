@@ -93,16 +93,19 @@ def run(args) -> dict:
              + (f" (Ts = {ref.sample_period:g} s, delay {ref.controller.delay:g} s)" if ref.controller else "")
              + f": {'PASS' if report.passed else 'FAIL'} (tolerance {tol.db:g} dB, {tol.deg:g} deg, "
              f"poles {100 * tol.pole_rel:g} % / {tol.pole_zeta:g} in zeta, {tol.fmin:g}-{tol.fmax:g} Hz)"]
+    if d["note"]:
+        lines.append(f"  WARNING: {d['note']}")
     si = d["system_inputs"]
     if si["held"]:
-        lines.append(f"  system inputs held over the macro step in the reference, as {algorithm} applies them "
-                     f"({si['value_held']}, h = {step:g} s): {', '.join(si['held'])}")
+        lines.append(f"  system inputs held over the macro step in the reference as {algorithm} applies them, "
+                     f"{si['value_held']}, h = {step:g} s: {', '.join(si['held'])}")
     lagged = d["system_outputs"]["recorded_one_step_late"]
     if lagged:
         lines.append(f"  pass-through outputs recorded one step late (read after the controller's step), so in "
                      f"the reference too: {', '.join(lagged)}")
     if si["digital"]:
-        lines.append(f"  digital system inputs (sampled by the controller at t_k): {', '.join(si['digital'])}")
+        lines.append(f"  digital system inputs (the controller samples that held value at t_k): "
+                     f"{', '.join(si['digital'])}")
     if ref.controller:
         lines.append(f"  spectral radius: reference {d['reference_spectral_radius']:.6f}, "
                      f"co-simulation {d['cosim_spectral_radius']:.6f} (per controller period)")

@@ -169,7 +169,8 @@ def _check_pythonfmu_in_c_host(exe: Path, tmp: Path) -> dict:
         env = ["env", "-i", f"LD_PRELOAD={lib}", f"PATH={Path(sys.executable).parent}:/usr/bin:/bin",
                f"HOME={os.environ.get('HOME', '/tmp')}"]
         code2, tail2 = _host_run(exe, fmu, tmp / "py_preload", env)
-        detail += f"; with LD_PRELOAD={lib} and this venv on PATH: exit {code2}" + ("" if code2 == 0 else f" ({tail2})")
+        detail += f"; with LD_PRELOAD={lib} and this venv on PATH: exit {code2}" + (
+            "" if code2 == 0 else f" ({tail2 or 'pythonfmu 0.7 crashes at exit in some runs'})")
     else:
         detail += "; no shared libpython to preload (a Python built with --enable-shared is needed)"
     return {"check": "pythonfmu FMU in a non-Python host (informational: use the native FMUs there)",

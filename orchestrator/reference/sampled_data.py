@@ -83,7 +83,13 @@ The held, delayed command ``a(t)`` has at ``w`` the component (the ZOH and delay
 LTI, answers at ``w`` with ``X = (j w I - A)^-1 (Ba a_w + Bq H_h Q)``, ``Z = Cz X + Dza a_w + Dzq H_h Q``.
 A digital system input thus gets the sampled-data formula ``P(jw) ZOH(jw) e^{-jwD} (sampled loop)``; a
 continuous input (an external force) gets its held continuous path ``Cz (jwI - A)^-1 Bq H_h(w)`` plus the
-sampled feedback it causes.
+sampled feedback it causes (all of it times ``e^{j w tau}``).
+
+Outputs at the communication points (:func:`record_response`): a co-simulation records ``z(t_n)`` only, so
+the like-for-like reference is the fundamental of the sampled sequence ``z(t_n)``, which adds to ``Z`` the
+aliases ``w + 2 pi m / h`` folded onto ``w`` by that sampling; it is computed exactly by stepping the plant
+across one controller period from the lifted state (the function's docstring). For a plant without a
+controller it is the ZOH-equivalent ``Cz (e^{jwh} I - e^{Ah})^-1 Gamma_h + Dzq``.
 
 The digital command response ``C / Q`` (:func:`command_response`, at the sample instants) gives the input
 sensitivity of an injection point: the transfer from an excitation added to the command to that command.

@@ -91,7 +91,8 @@ def ship_seakeeping(example_dir: Path, *, law: str, duration_s: float = 40.0, se
 
     ``step_s`` overrides the communication step and controller period: sampled at the example's 1e-4 s the
     PD law of Table VII (k_i kd = 0.95 MN s/m) and the FE/MRPID law (mid-band gain k1 + k2 + k2 c1/c2 =
-    30,800 A/m, 11 MN/m) are unstable; PD needs Ts <= 2e-5 s, FE/MRPID 5e-5 s.
+    30,800 A/m, 11 MN/m) are unstable; under the faithful sampled-data timing PD needs Ts <= 1e-5 s,
+    FE/MRPID 2e-5 s (tests/orchestrator/test_ship_rotor.py).
     """
     speed = speed_rpm * RPM
     inputs = {"speed": speed, **(_unbalance(speed, unbalance_g_mm) if unbalance_g_mm else {})}

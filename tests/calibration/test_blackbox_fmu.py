@@ -61,9 +61,12 @@ def replace_amplifier(src: Path, dst: Path, fmu: Path, names: dict, parameters: 
         for side in ("start", "end"):
             hit = re.search(rf'{side}Element="amplifier" {side}Connector="([^"]+)"', text)
             if hit:
-                if hit.group(1) not in names:
+                # A third-party amplifier has only its instantaneous force: the user wires it where ours
+                # hands the rotor its step-average force.
+                key = hit.group(1).replace(".F_mean", ".F")
+                if key not in names:
                     return ""
-                text = text.replace(hit.group(0), f'{side}Element="amplifier" {side}Connector="{names[hit.group(1)]}"')
+                text = text.replace(hit.group(0), f'{side}Element="amplifier" {side}Connector="{names[key]}"')
         return text
 
     ssd = re.sub(r"<ssd:Connection [^>]*/>", connection, ssd)
@@ -93,7 +96,12 @@ def systems(built_examples, tmp_path_factory):
     hmbtr = built_examples / "hmbtr"
     acme = build_test_fmu("AcmeAmplifier", root / "fmus")
     unbiased = build_test_fmu("UnbiasedActuator", root / "fmus")
-    return {"hmbtr": hmbtr,
+    # Our system with the amplifier's instantaneous force wired to the rotor, as the black boxes are.
+    held = root / "hmbtr_F"
+    shutil.copytree(hmbtr, held)
+    ssd = held / "SystemStructure.ssd"
+    ssd.write_text(re.sub(r'(startElement="amplifier" startConnector="axis_\d)\.F_mean"', r'\1.F"', ssd.read_text()))
+    return {"hmbtr": hmbtr, "hmbtr_F": held,
             "acme": replace_amplifier(hmbtr, root / "acme", acme, ACME_NAMES, acme_parameters()),
             "unbiased": replace_amplifier(hmbtr, root / "unbiased", unbiased, UNBIASED_NAMES, {})}
 
@@ -112,7 +120,7 @@ def _calibrate(system_dir, data, out, capsys):
 def test_black_box_loop_equals_the_physics_loop(systems):
     """Before any calibration: the loop with the identified third-party amplifier is our loop (same physics)."""
     out = {}
-    for key in ("hmbtr", "acme"):
+    for key in ("hmbtr_F", "acme"):
         system = load_system(systems[key])
         try:
             spec = loop_from_system(system, step_size=H, algorithm="gauss_seidel")
@@ -123,7 +131,7 @@ def test_black_box_loop_equals_the_physics_loop(systems):
             amp = spec.component("amplifier")
             assert amp.tags == {} and amp.metadata["identified"]["model_name"] == "AcmeAmplifier"
     # RK4 current loop against our exact exponential: ~1e-9; the closed loop amplifies it near resonances.
-    assert_allclose(out["acme"], out["hmbtr"], rtol=1e-6)
+    assert_allclose(out["acme"], out["hmbtr_F"], rtol=1e-6)
 
 
 def test_housing_mode_is_found_through_a_black_box_amplifier(systems, tmp_path, capsys):
@@ -147,7 +155,12 @@ def test_extra_delay_is_found_through_a_black_box_amplifier(systems, tmp_path, c
     data = truth_dataset(systems["hmbtr"], tmp_path / "data", {"controller.extra_delay": 120e-6})
     r, _ = _calibrate(systems["acme"], data, tmp_path / "cal", capsys)
     first = r["effects"][0]
-    assert first["type"] == "time_delay"
+    # With the controller's sampled-data timing a DAC delay and a sensor transport delay give the same FRFs
+    # from the excitation (added to the command) to the sensors: either is the right answer, the other named.
+    if first["type"] == "sensor_delay":
+        assert any(a["type"] == "time_delay" for a in first["alternatives"])
+    else:
+        assert first["type"] == "time_delay"
     assert abs(first["parameters"]["delay"] - 120e-6) < 20e-6
     assert r["error_after"] <= 0.2 * r["error_before"]
 

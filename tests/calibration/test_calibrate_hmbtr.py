@@ -64,12 +64,24 @@ def test_actuator_stiffness_change_is_found_within_10_percent(hmbtr, tmp_path, c
     assert r["error_after"] <= 0.2 * r["error_before"]
 
 
+def _delay_effect(r):
+    """The accepted delay: ``time_delay`` (the controller's), or ``sensor_delay`` on every channel with
+    ``time_delay`` among its alternatives (the two give the same FRFs from the excitation, added to the command,
+    to the sensor signal: the data cannot tell them apart, and the report must say so)."""
+    for e in r["effects"]:
+        if e["type"] == "time_delay":
+            return e
+        if e["type"] == "sensor_delay" and any(a["type"] == "time_delay" for a in e["alternatives"]):
+            assert "cannot tell them apart" in e["evidence"]
+            return e
+    raise AssertionError([(e["type"], e["target"]) for e in r["effects"]])
+
+
 def test_extra_delay_is_found_within_20_us(hmbtr, tmp_path, capsys):
     data = truth_dataset(hmbtr, tmp_path / "data", {"controller.extra_delay": 120e-6})
     r = _calibrate(hmbtr, data, tmp_path / "cal", capsys)
-    first = r["effects"][0]
-    assert first["type"] == "time_delay"
-    assert abs(first["parameters"]["delay"] - 120e-6) < 20e-6
+    assert len(r["effects"]) == 1
+    assert abs(_delay_effect(r)["parameters"]["delay"] - 120e-6) < 20e-6
     assert r["error_after"] <= 0.2 * r["error_before"]
 
 
@@ -88,9 +100,9 @@ def test_two_effects_together_are_both_found(hmbtr, tmp_path, capsys):
     data = truth_dataset(hmbtr, tmp_path / "data", truth)
     r = _calibrate(hmbtr, data, tmp_path / "cal", capsys)
     found = {e["type"]: e for e in r["effects"]}
-    assert {"housing_mode", "time_delay"} <= set(found)
+    assert "housing_mode" in found
     assert_allclose(found["housing_mode"]["parameters"]["frequency_hz"], 30.0, rtol=0.03)
-    assert abs(found["time_delay"]["parameters"]["delay"] - 100e-6) < 20e-6
+    assert abs(_delay_effect(r)["parameters"]["delay"] - 100e-6) < 20e-6
     assert r["error_after"] <= 0.2 * r["error_before"]
     assert (tmp_path / "cal" / "report.md").is_file() and (tmp_path / "cal" / "overlay.png").is_file()
 
@@ -104,7 +116,10 @@ def test_data_the_model_fits_within_noise_gives_no_effect(hmbtr, tmp_path, capsy
 
 
 def test_thesis_case_housing_modes_and_measured_kx_from_cosimulated_multisine(hmbtr, tmp_path, capsys):
-    """HMBTR thesis Sect. 3.7: housing modes near 30 and 150 Hz and k_x -2.6 instead of -9.03 lbf/in.
+    """HMBTR thesis Sect. 3.7: housing modes near 30 and 150 Hz and a k_x that differs from the model's
+    (the thesis: measured -2.6 vs theory -9.03 lbf/in). The example's nominal is now the measured value; the
+    "rig" here has the project's magnetic-circuit estimate (-2767 N/m, -15.8 lbf/in): the theory value's
+    1.1e3 N/m change is ~2 % of the bearing stiffness, below what this quantized co-simulated dataset resolves.
 
     The data are co-simulated (nonlinear-capable FMUs, 16-bit converters: quantization noise included)
     with the closed-loop multisine experiment the example ships; the report must name the effects.
@@ -116,7 +131,7 @@ def test_thesis_case_housing_modes_and_measured_kx_from_cosimulated_multisine(hm
     truth = {"rotor.pedestal.AMB_DE.mass": 8.0, "rotor.pedestal.AMB_DE.frequency_hz": 30.0,
              "rotor.pedestal.AMB_DE.damping_ratio": 0.05, "rotor.pedestal.AMB_NDE.mass": 6.0,
              "rotor.pedestal.AMB_NDE.frequency_hz": 150.0, "rotor.pedestal.AMB_NDE.damping_ratio": 0.04,
-             "amplifier.force_law": "linear", "amplifier.position_stiffness": -2.6 * LBF_IN}
+             "amplifier.force_law": "linear", "amplifier.position_stiffness": -2767.0882259175146}
     sim = SystemSimulator(str(hmbtr), overrides=tuple(sorted(truth.items())), algorithm="gauss_seidel")
     identify(load_experiment(hmbtr / "experiments" / "multisine.toml"), sim, tmp_path / "data",
              scheduler="serial", progress=False)

@@ -135,8 +135,9 @@ def test_effect_outside_the_library_is_partly_explained_at_its_band(rig, hmbtr, 
     assert r["verdict"].startswith("partly explained"), r["verdict"]
     bands = r["verdict_detail"]["bands"]
     assert bands
-    # The lead's phase peaks at sqrt(500 * 1000) = 707 Hz; the residual left must sit around it.
-    assert any(b["f_lo_hz"] <= 707.0 <= b["f_hi_hz"] or b["f_lo_hz"] >= 250.0 for b in bands), bands
+    # The lead acts from its zero (500 Hz) upwards (phase peak at sqrt(500 * 1000) = 707 Hz, gain 2 above
+    # 1 kHz): what the fitted effects cannot absorb must be largest there, not at the low end.
+    assert any(b["f_lo_hz"] <= 707.0 <= b["f_hi_hz"] and 350.0 <= b["peak_hz"] <= 1000.0 for b in bands), bands
     assert all(b["error"] > b["noise_floor_error"] for b in bands)
     assert "remains at" in (tmp_path / "cal" / "report.md").read_text()
 

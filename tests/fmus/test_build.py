@@ -44,8 +44,11 @@ def test_direct_feedthrough_is_declared_truthfully(built_fmus):
     amp = _dependencies(_md(built_fmus["amplifier"])[0])
     assert amp["axis_2.F"] == {"axis_2.x"}  # force follows x at once, u only through the current state
     assert amp["axis_2.i_c"] == set()
+    assert amp["axis_2.F_mean"] == {"axis_2.x"}  # the step-average force, x held over the step
     ctl = _dependencies(_md(built_fmus["controller"])[0])
-    assert ctl["ch_1.u"] == {"ch_1.y", "ch_2.y", "ch_3.y", "ch_4.y", "ch_1.exc"}
+    # Sampled-data convention: the command read after a step is the DAC signal averaged over that step, from
+    # samples taken at its start; setting an input never changes it (docs/fmus.md, controller timing).
+    assert ctl["ch_1.u"] == set()
     assert ctl["ch_3.v"] == {"ch_3.y"}
     rot = _dependencies(_md(built_fmus["rotor"])[0])
     assert rot == {"AMB_DE.x": set(), "AMB_NDE.x": set(), "AMB_DE.vx": set(), "AMB_NDE.vx": set()}

@@ -157,7 +157,9 @@ def test_controller_law_and_switches_are_set_from_string_and_boolean_parameters(
         stop_time=1e-3,
         start_values={"law": law, "quantization": False, "sensor_gain": 1000.0},
     )
-    assert_allclose(res["ch_4.u"], -2.5 * 1000.0 * 1e-5, rtol=1e-12)
+    # Sampled-data convention: u = 0 until the first step has taken the first sample (docs/fmus.md).
+    assert res["ch_4.u"][0] == 0.0
+    assert_allclose(res["ch_4.u"][1:], -2.5 * 1000.0 * 1e-5, rtol=1e-12)
     assert_allclose(res["ch_1.u"], 0.0, atol=0)
 
 

@@ -2,7 +2,7 @@
 
 Missing resources folder, truncated or corrupt resource file, an array of the wrong size, a GUID that
 is not the description's, a NaN parameter, moving-base rotation (Python-only physics). Through the
-project's master: tests/native/test_master.py.
+project's master: tests/native/test_native_master.py.
 """
 
 from __future__ import annotations

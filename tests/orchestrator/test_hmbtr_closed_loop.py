@@ -119,10 +119,10 @@ def test_gauss_seidel_converges_at_second_order_as_the_step_shrinks(built_exampl
 
 def test_run_levitates_the_rotor_from_an_offset(built_examples):
     """Nominal (nonlinear force law, current limits, 16-bit converters) from 0.1 mm off centre, with the
-    example's declared scheme, order and step (Ts/2)."""
+    example's declared scheme, order and step (Ts/4)."""
     system = load_system(built_examples / "hmbtr", parameter_set="levitation")
     h = system.structure.step_size
-    assert abs(h - TS / 2) < 1e-12 and system.structure.algorithm == "gauss_seidel"
+    assert abs(h - TS / 4) < 1e-12 and system.structure.algorithm == "gauss_seidel"
     r = simulate(system, stop_time=0.5, step_size=h, algorithm="gauss_seidel")
     system.close()
     y = np.column_stack([r["y_DE_x"], r["y_NDE_x"]]) / 8000.0  # sensor volts -> m

@@ -18,8 +18,10 @@ LINEAR = (("amplifier.coil_current_min", -3.75), ("amplifier.force_law", "linear
           ("controller.quantization", False))
 
 
-def _identified_vs_model(examples, experiment, **changes):
+def _identified_vs_model(examples, experiment, step_size=None, **changes):
     exp = load_experiment(examples / "hmbtr" / "experiments" / experiment)
+    if step_size is not None:
+        exp = dataclasses.replace(exp, step_size=step_size)
     if changes:
         exp = dataclasses.replace(exp, settings=dataclasses.replace(exp.settings, **changes))
     sim = SystemSimulator(str(examples / "hmbtr"), overrides=LINEAR, algorithm="gauss_seidel")
@@ -51,8 +53,10 @@ def test_plant_recovered_from_closed_loop_multisine_matches_open_loop_model(buil
     from orchestrator.frf import FrfEstimate, plant_from_closed_loop
     from orchestrator.open_loop import controller_frf, plant_loop
 
-    est, _ = _identified_vs_model(built_examples, "multisine.toml")
-    h = load_experiment(built_examples / "hmbtr" / "experiments" / "multisine.toml").step_size
+    # At the controller period (h = Ts) the controller is time-invariant at the macro step and has an FRF
+    # of its own; at Ts/N it is N-periodic and the loop does not split into two LTI blocks.
+    h = 2e-4
+    est, _ = _identified_vs_model(built_examples, "multisine.toml", step_size=h)
     system = load_system(built_examples / "hmbtr", overrides=dict(LINEAR))
     spec = loop_from_system(system, step_size=h, algorithm="gauss_seidel")
     system.close()

@@ -73,8 +73,12 @@ def test_ship_motion_beyond_its_small_angle_validity_stops_the_run_with_the_angl
     assert any(a in r.stopped_early for a in ("roll", "pitch", "yaw"))
 
 
-@pytest.mark.parametrize(("law", "step", "stable"), [("pd", 5e-5, True), ("pid", 5e-5, True), ("te", 5e-5, True),
-                                                     ("fe", 2e-5, True), ("pd", 1e-4, False), ("fe", 5e-5, False)])
+# Faithful sampled-data timing (controller samples at the step start, holds its command; amplifier F_mean):
+# the PD law (kd = 2659 A s/m on an ideal current source) needs Ts <= 1e-5 s (2e-5: spectral radius 1.025,
+# 5e-5: 1.45; the old coupling's one sample of lead had it stable at 5e-5), FE/MRPID 2e-5 s (5e-5: 1.0009).
+# The sampled-data reference (orchestrator/reference) agrees: PD at 1e-4 s has radius 1.98 there too.
+@pytest.mark.parametrize(("law", "step", "stable"), [("pd", 1e-5, True), ("pid", 5e-5, True), ("te", 5e-5, True),
+                                                     ("fe", 2e-5, True), ("pd", 2e-5, False), ("fe", 5e-5, False)])
 def test_sampled_loop_is_stable_at_the_example_steps_and_not_beyond(built_examples, law, step, stable):
     """Spectral radius of the discrete analytic loop (rotor, ideal amplifier, sampled law, Gauss-Seidel) at the
     steps the reproduction uses, and at the next coarser one where PD and FE/MRPID diverge."""

@@ -90,3 +90,27 @@ def test_plot_is_written(built_examples, capsys, tmp_path):
                           "--plot", tmp_path / "c.png")
     assert code == 0, err
     assert (tmp_path / "c.png").stat().st_size > 10_000
+
+
+def test_pass_through_outputs_are_recorded_one_step_late(built_examples, tmp_path):
+    """hmbtr's outputs y_* are the controller's pass-through ch_k.v: read after the controller's step, the
+    record of t_{n+1} shows ch_k.y as set before it, the rotor's value of t_n (Jacobi; Gauss-Seidel with the
+    controller first, the declared order). With the rotor stepped before the controller, Gauss-Seidel hands
+    the controller the rotor's t_{n+1} value: no lag."""
+    import re
+    import shutil
+
+    from orchestrator.coupling_check import record_lags
+
+    with load_system(built_examples / "hmbtr") as system:
+        ref = reference_from_system(system)
+        assert record_lags(system, ref, "jacobi") == {"y_DE_x": 1, "y_NDE_x": 1}
+        assert record_lags(system, ref, "gauss_seidel") == {"y_DE_x": 1, "y_NDE_x": 1}
+    root = tmp_path / "hmbtr"
+    shutil.copytree(built_examples / "hmbtr", root)
+    ssd = root / "SystemStructure.ssd"
+    text, n = re.subn(r'order="[^"]*"', 'order="rotor controller amplifier"', ssd.read_text())
+    assert n == 1
+    ssd.write_text(text)
+    with load_system(root) as system:
+        assert record_lags(system, reference_from_system(system), "gauss_seidel") == {}
