@@ -79,11 +79,14 @@ def replace_amplifier(src: Path, dst: Path, fmu: Path, names: dict, parameters: 
     return dst
 
 
-def acme_parameters() -> dict:
-    """The vendor's data for the HMBTR actuator: our amplifier's linear gains at the nominal bias."""
+def acme_parameters(example: Path) -> dict:
+    """The vendor's data for the HMBTR actuator: our amplifier's linear gains as the example sets them."""
     from fmus.amplifier import AmplifierParameters, linear_gains
 
-    p = AmplifierParameters.from_fmu_parameters({"amplifier_gain": 0.6, "bandwidth_hz": 1350.0, "bias_current": 0.5})
+    text = (example / "parameters.ssv").read_text()
+    values = {k: (float(v) if kind == "Real" else v) for k, kind, v in
+              re.findall(r'name="amplifier\.(\w+)"><ssv:(Real|String) value="([^"]+)"', text)}
+    p = AmplifierParameters.from_fmu_parameters(values)
     k_i, k_x = linear_gains(p)
     return {"transconductance": p.amplifier_gain, "bandwidth": p.bandwidth_hz, "force_constant": k_i,
             "magnet_stiffness": -k_x}
@@ -96,13 +99,14 @@ def systems(built_examples, tmp_path_factory):
     hmbtr = built_examples / "hmbtr"
     acme = build_test_fmu("AcmeAmplifier", root / "fmus")
     unbiased = build_test_fmu("UnbiasedActuator", root / "fmus")
-    # Our system with the amplifier's instantaneous force wired to the rotor, as the black boxes are.
+    # Our system with the amplifier's instantaneous force wired to the rotor, as the black boxes are: the
+    # "rig" data come from it too, so model and rig share the coupling and differ only by the effect.
     held = root / "hmbtr_F"
     shutil.copytree(hmbtr, held)
     ssd = held / "SystemStructure.ssd"
     ssd.write_text(re.sub(r'(startElement="amplifier" startConnector="axis_\d)\.F_mean"', r'\1.F"', ssd.read_text()))
     return {"hmbtr": hmbtr, "hmbtr_F": held,
-            "acme": replace_amplifier(hmbtr, root / "acme", acme, ACME_NAMES, acme_parameters()),
+            "acme": replace_amplifier(hmbtr, root / "acme", acme, ACME_NAMES, acme_parameters(hmbtr)),
             "unbiased": replace_amplifier(hmbtr, root / "unbiased", unbiased, UNBIASED_NAMES, {})}
 
 
@@ -137,7 +141,7 @@ def test_black_box_loop_equals_the_physics_loop(systems):
 def test_housing_mode_is_found_through_a_black_box_amplifier(systems, tmp_path, capsys):
     truth = {"rotor.pedestal.AMB_NDE.mass": 5.0, "rotor.pedestal.AMB_NDE.frequency_hz": 150.0,
              "rotor.pedestal.AMB_NDE.damping_ratio": 0.04}
-    data = truth_dataset(systems["hmbtr"], tmp_path / "data", truth)
+    data = truth_dataset(systems["hmbtr_F"], tmp_path / "data", truth)
     r, said = _calibrate(systems["acme"], data, tmp_path / "cal", capsys)
     first = r["effects"][0]
     assert first["type"] == "housing_mode" and "AMB_NDE" in first["target"]
@@ -152,21 +156,23 @@ def test_housing_mode_is_found_through_a_black_box_amplifier(systems, tmp_path, 
 
 
 def test_extra_delay_is_found_through_a_black_box_amplifier(systems, tmp_path, capsys):
-    data = truth_dataset(systems["hmbtr"], tmp_path / "data", {"controller.extra_delay": 120e-6})
+    data = truth_dataset(systems["hmbtr_F"], tmp_path / "data", {"controller.extra_delay": 120e-6})
     r, _ = _calibrate(systems["acme"], data, tmp_path / "cal", capsys)
     first = r["effects"][0]
     # With the controller's sampled-data timing a DAC delay and a sensor transport delay give the same FRFs
     # from the excitation (added to the command) to the sensors: either is the right answer, the other named.
     if first["type"] == "sensor_delay":
-        assert any(a["type"] == "time_delay" for a in first["alternatives"])
+        delay = next(a for a in first["alternatives"] if a["type"] == "time_delay")
     else:
         assert first["type"] == "time_delay"
-    assert abs(first["parameters"]["delay"] - 120e-6) < 20e-6
+        delay = first
+    # The controller delay found (directly, or as the alternative named beside a sensor delay).
+    assert abs(delay["parameters"]["delay"] - 120e-6) < 20e-6
     assert r["error_after"] <= 0.2 * r["error_before"]
 
 
 def test_nonlinear_black_box_gives_one_clear_line(systems, tmp_path, capsys):
-    data = truth_dataset(systems["hmbtr"], tmp_path / "data", {})
+    data = truth_dataset(systems["hmbtr_F"], tmp_path / "data", {})
     rc = main(["calibrate", str(systems["unbiased"]), "--data", str(data), "--out", str(tmp_path / "cal"),
                "--scheduler", "serial"])
     err = capsys.readouterr().err.strip().splitlines()

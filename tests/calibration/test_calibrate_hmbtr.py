@@ -148,29 +148,29 @@ def test_thesis_case_housing_modes_and_measured_kx_from_cosimulated_multisine(hm
 def test_timeseries_dataset_with_a_housing_mode_is_calibrated(hmbtr, tmp_path, capsys):
     """Time series (one excited input per file, random excitation, output noise): H1 FRFs feed the same
     calibration; the report gains the time-domain residual and its spectrum before and after."""
-    import control
-
     truth = {"rotor.pedestal.AMB_NDE.mass": 5.0, "rotor.pedestal.AMB_NDE.frequency_hz": 150.0,
              "rotor.pedestal.AMB_NDE.damping_ratio": 0.04}
     system = load_system(hmbtr, overrides=truth)
     h = system.structure.step_size  # the records are sampled at the system's step
-    ss = loop_from_system(system, step_size=h, algorithm="gauss_seidel").state_space()
+    # The exact co-simulation model: periodic at h = Ts/N (its time-invariant average is exact in frequency
+    # response only).
+    ss = loop_from_system(system, step_size=h, algorithm="gauss_seidel").periodic_system()
     system.close()
     rng = np.random.default_rng(7)
-    n = 2 ** 15
+    n = 2 ** 17  # 6.6 s at the declared 50 us step (the H1 estimate needs the record length, not samples)
     t = np.arange(n) * h
     data = tmp_path / "data"
     data.mkdir()
     channels = []
-    for k, name in enumerate(ss.input_labels):
+    for k, name in enumerate(ss.inputs):
         if not name.startswith("exc_"):
             continue
-        U = np.zeros((len(ss.input_labels), n))
+        U = np.zeros((len(ss.inputs), n))
         U[k] = 0.05 * rng.normal(size=n)
-        _, Y = control.forced_response(ss, T=t, U=U)
+        Y = ss.simulate(U)
         Y = Y + 1e-5 * rng.normal(size=Y.shape)  # about 1 % of the response
-        cols = {"time_s": t, **{i: U[j] for j, i in enumerate(ss.input_labels) if i.startswith("exc_")},
-                **{o: Y[j] for j, o in enumerate(ss.output_labels)}}
+        cols = {"time_s": t, **{i: U[j] for j, i in enumerate(ss.inputs) if i.startswith("exc_")},
+                **{o: Y[j] for j, o in enumerate(ss.outputs)}}
         file = f"run_{name}.csv"
         header = ",".join(cols)
         np.savetxt(data / file, np.column_stack(list(cols.values())), delimiter=",", header=header, comments="")

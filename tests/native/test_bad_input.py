@@ -12,11 +12,12 @@ import zipfile
 from pathlib import Path
 
 import pytest
-from conftest import ROOT
 from fmpy import read_model_description
 from fmpy.fmi2 import FMU2Slave, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE
 
 from fmus.native.resources import encode, read_rcn
+
+ROOT = Path(__file__).resolve().parents[2]  # the repository (not from conftest: other folders have one)
 
 
 class Host:

@@ -9,12 +9,14 @@ import json
 import subprocess
 import sys
 import textwrap
+from pathlib import Path
 
 import numpy as np
-from conftest import ROOT
 
 from fmus.rotor import load_linear_model
 from fmus.rotor.linear import zoh_discretize
+
+ROOT = Path(__file__).resolve().parents[2]  # the repository (not from conftest: other folders have one)
 
 H_NS, N_STEPS, SPEED, FORCE = 200_000, 50, 200.0, 1.0
 

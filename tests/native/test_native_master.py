@@ -6,10 +6,13 @@ from __future__ import annotations
 
 import csv
 import shutil
+from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import ROOT
+
+ROOT = Path(__file__).resolve().parents[2]  # the repository (not from conftest: other folders have one)
+
 
 
 @pytest.fixture(scope="module")

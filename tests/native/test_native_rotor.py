@@ -5,15 +5,18 @@ from __future__ import annotations
 import ctypes
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
 import scipy.linalg
-from conftest import HERE, ROOT
 from twin import outputs_of, relative_error, run
 
 from fmus.native import compile as cc
 from fmus.rotor import load_linear_model
+
+HERE = Path(__file__).resolve().parent
+ROOT = HERE.parents[1]
 
 TOL = 1e-12
 N_STEPS = 400
