@@ -36,3 +36,36 @@ def truth_dataset(system_dir, out, truth: dict, *, noise=0.01, seed=0):
                       kind="multisine")
     write_dataset(out, est, system="hmbtr", description="synthetic truth configuration")
     return out
+
+
+def timeseries_dataset(system_dir, out, truth: dict, *, n: int, seed: int, amplitude=0.05, noise_rms=1e-5):
+    """Random-excitation records of the system (``truth`` overrides applied), one excited input per file.
+
+    The records come from the exact co-simulation model: at h = Ts/N the loop is periodic at the record rate
+    (its time-invariant average is exact in frequency response only). White excitation of ``amplitude`` [V]
+    rms on each ``exc_*`` input in turn, output noise ``noise_rms`` [V]; ``n`` samples at the system's step.
+    Returns the dataset folder.
+    """
+    system = load_system(system_dir, overrides=truth)
+    h = system.structure.step_size
+    ss = loop_from_system(system, step_size=h, algorithm="gauss_seidel").periodic_system()
+    system.close()
+    rng = np.random.default_rng(seed)
+    t = np.arange(n) * h
+    out.mkdir(parents=True)
+    channels = []
+    for k, name in enumerate(ss.inputs):
+        if not name.startswith("exc_"):
+            continue
+        U = np.zeros((len(ss.inputs), n))
+        U[k] = amplitude * rng.normal(size=n)
+        Y = ss.simulate(U)
+        Y = Y + noise_rms * rng.normal(size=Y.shape)
+        cols = {"time_s": t, **{i: U[j] for j, i in enumerate(ss.inputs) if i.startswith("exc_")},
+                **{o: Y[j] for j, o in enumerate(ss.outputs)}}
+        file = f"run_{name}.csv"
+        np.savetxt(out / file, np.column_stack(list(cols.values())), delimiter=",", header=",".join(cols),
+                   comments="")
+        channels.append(f'[[channels]]\nfile = "{file}"\ninput = "{name}"\nunits = "V"\n')
+    (out / "dataset.toml").write_text('[experiment]\nkind = "timeseries"\nsystem = "hmbtr"\n\n' + "\n".join(channels))
+    return out

@@ -11,14 +11,11 @@ from __future__ import annotations
 
 import json
 
-import numpy as np
 import pytest
 from _truth import truth_dataset
 from numpy.testing import assert_allclose
 
 from orchestrator.cli import main
-from orchestrator.linear_providers import loop_from_system
-from orchestrator.master import load_system
 
 LBF_IN = 4.4482216152605 / 0.0254  # N/m per lbf/in
 
@@ -153,34 +150,11 @@ def test_timeseries_dataset_with_a_housing_mode_says_what_it_cannot_explain(hmbt
     the record rate and the H1 estimate of random-excitation records no longer matches the model's
     fundamental-harmonic FRF (error 5.4 before any fit, largest at 337-1328 Hz), so the 150 Hz housing is
     not found. What must hold meanwhile: nothing is invented, and the verdict says a residual is left."""
+    from _truth import timeseries_dataset
+
     truth = {"rotor.pedestal.AMB_NDE.mass": 5.0, "rotor.pedestal.AMB_NDE.frequency_hz": 150.0,
              "rotor.pedestal.AMB_NDE.damping_ratio": 0.04}
-    system = load_system(hmbtr, overrides=truth)
-    h = system.structure.step_size  # the records are sampled at the system's step
-    # The exact co-simulation model: periodic at h = Ts/N (its time-invariant average is exact in frequency
-    # response only).
-    ss = loop_from_system(system, step_size=h, algorithm="gauss_seidel").periodic_system()
-    system.close()
-    rng = np.random.default_rng(7)
-    n = 2 ** 15
-    t = np.arange(n) * h
-    data = tmp_path / "data"
-    data.mkdir()
-    channels = []
-    for k, name in enumerate(ss.inputs):
-        if not name.startswith("exc_"):
-            continue
-        U = np.zeros((len(ss.inputs), n))
-        U[k] = 0.05 * rng.normal(size=n)
-        Y = ss.simulate(U)
-        Y = Y + 1e-5 * rng.normal(size=Y.shape)  # about 1 % of the response
-        cols = {"time_s": t, **{i: U[j] for j, i in enumerate(ss.inputs) if i.startswith("exc_")},
-                **{o: Y[j] for j, o in enumerate(ss.outputs)}}
-        file = f"run_{name}.csv"
-        header = ",".join(cols)
-        np.savetxt(data / file, np.column_stack(list(cols.values())), delimiter=",", header=header, comments="")
-        channels.append(f'[[channels]]\nfile = "{file}"\ninput = "{name}"\nunits = "V"\n')
-    (data / "dataset.toml").write_text('[experiment]\nkind = "timeseries"\nsystem = "hmbtr"\n\n' + "\n".join(channels))
+    data = timeseries_dataset(hmbtr, tmp_path / "data", truth, n=2 ** 15, seed=7)
     r = _calibrate(hmbtr, data, tmp_path / "cal", capsys)
     assert r["effects"] == []
     assert r["verdict"].startswith("partly explained")

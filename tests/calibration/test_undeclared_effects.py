@@ -144,35 +144,9 @@ def test_effect_outside_the_library_is_partly_explained_at_its_band(rig, hmbtr, 
 
 def test_clean_time_series_gives_no_effect_and_reports_the_time_domain_residual(hmbtr, tmp_path, capsys):
     """Random-excitation records of the nominal loop with 1 % output noise (poor coherence near Nyquist)."""
-    from orchestrator.linear_providers import loop_from_system
-    from orchestrator.master import load_system
+    from _truth import timeseries_dataset
 
-    system = load_system(hmbtr)
-    h = system.structure.step_size  # the records are sampled at the system's step
-    # The exact co-simulation model: periodic at h = Ts/N (its time-invariant average is exact in frequency
-    # response only).
-    ss = loop_from_system(system, step_size=h, algorithm="gauss_seidel").periodic_system()
-    system.close()
-    rng = np.random.default_rng(11)
-    n = 2 ** 14
-    t = np.arange(n) * h
-    data = tmp_path / "data"
-    data.mkdir()
-    channels = []
-    for k, name in enumerate(ss.inputs):
-        if not name.startswith("exc_"):
-            continue
-        U = np.zeros((len(ss.inputs), n))
-        U[k] = 0.05 * rng.normal(size=n)
-        Y = ss.simulate(U)
-        Y = Y + 1e-5 * rng.normal(size=Y.shape)
-        cols = {"time_s": t, **{i: U[j] for j, i in enumerate(ss.inputs) if i.startswith("exc_")},
-                **{o: Y[j] for j, o in enumerate(ss.outputs)}}
-        file = f"run_{name}.csv"
-        np.savetxt(data / file, np.column_stack(list(cols.values())), delimiter=",", header=",".join(cols),
-                   comments="")
-        channels.append(f'[[channels]]\nfile = "{file}"\ninput = "{name}"\nunits = "V"\n')
-    (data / "dataset.toml").write_text('[experiment]\nkind = "timeseries"\nsystem = "hmbtr"\n\n' + "\n".join(channels))
+    data = timeseries_dataset(hmbtr, tmp_path / "data", {}, n=2 ** 14, seed=11)
     r = _calibrate(hmbtr, data, tmp_path / "cal", capsys)
     assert r["effects"] == [] and r["verdict"].startswith("no effect found"), r["verdict"]
     td = r["time_domain_residual"]
