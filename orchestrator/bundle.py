@@ -5,8 +5,8 @@ system: a task that carries ``"examples/hmbtr"`` finds nothing (or another folde
 started elsewhere. The client therefore packs each folder a task needs into a :class:`FolderBundle` (a zip
 held in memory, named by the SHA-256 of its content), :func:`orchestrator.sweep.map_points` scatters the
 bundles to the workers once (Dask keeps them in worker memory, so each worker receives each bundle once,
-whatever the number of tasks), and the worker unpacks each one once into a cache folder of its own temp
-space named by the digest. Paths inside a task stay the client's absolute paths; :func:`resolve` maps a
+whatever the number of tasks), and the worker unpacks each one once into its user cache folder (:func:`cache_root`), named by
+the digest. Paths inside a task stay the client's absolute paths; :func:`resolve` maps a
 path under a bundled folder to the worker's copy.
 
 The archive is deterministic (sorted members, fixed timestamps), so the same folder gives the same digest
@@ -110,8 +110,12 @@ def bundles_for_files(paths) -> tuple[FolderBundle, ...]:
 
 
 def cache_root() -> Path:
-    """Where workers unpack bundles: ``<temp>/rotorcosim-bundles`` (``ROTORCOSIM_BUNDLE_CACHE`` overrides)."""
-    return Path(os.environ.get("ROTORCOSIM_BUNDLE_CACHE") or Path(tempfile.gettempdir()) / "rotorcosim-bundles")
+    """Where workers unpack bundles: ``$ROTORCOSIM_BUNDLE_CACHE``, else the user's cache folder
+    (``$XDG_CACHE_HOME/rotorcosim/bundles`` or ``~/.cache/rotorcosim/bundles``), not the temp folder: a
+    content-addressed copy is reused by every later sweep of the same system."""
+    if os.environ.get("ROTORCOSIM_BUNDLE_CACHE"):
+        return Path(os.environ["ROTORCOSIM_BUNDLE_CACHE"])
+    return Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "rotorcosim" / "bundles"
 
 
 def _unpack(bundle: FolderBundle) -> Path:
