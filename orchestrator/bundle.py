@@ -5,8 +5,8 @@ system: a task that carries ``"examples/hmbtr"`` finds nothing (or another folde
 started elsewhere. The client therefore packs each folder a task needs into a :class:`FolderBundle` (a zip
 held in memory, named by the SHA-256 of its content), :func:`orchestrator.sweep.map_points` scatters the
 bundles to the workers once (Dask keeps them in worker memory, so each worker receives each bundle once,
-whatever the number of tasks), and the worker unpacks each one once into its user cache folder (:func:`cache_root`), named by
-the digest. Paths inside a task stay the client's absolute paths; :func:`resolve` maps a
+whatever the number of tasks), and the worker unpacks each one once into its user cache folder
+(:func:`cache_root`), named by the digest. Paths inside a task stay the client's absolute paths; :func:`resolve` maps a
 path under a bundled folder to the worker's copy.
 
 The archive is deterministic (sorted members, fixed timestamps), so the same folder gives the same digest
