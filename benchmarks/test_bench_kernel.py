@@ -10,6 +10,8 @@ Goals (issue 11: real-time factor >= 25 at 200 us on native FMUs) are printed, n
 
 from __future__ import annotations
 
+import time
+
 import numpy as np
 import pytest
 
@@ -55,3 +57,38 @@ def test_bench_kernel_hmbtr(benchmark, system, step):
     print(f"\nHMBTR {label} h={1e6 * step:g} us: kernel {info['kernel_us_per_step']:.2f} us/step "
           f"(real-time factor {info['kernel_real_time_factor']:.1f}; goal >= 25 at 200 us on native FMUs), "
           f"Python master {info['python_us_per_step']:.2f} us/step, speed-up {info['kernel_speedup']:.1f}")
+
+
+def test_bench_simulate_vs_advance(benchmark, hmbtr_native, tmp_path):
+    """``simulate`` (what ``rotorcosim run`` calls: CSV rows flushed every 0.5 s, side-car status, signal
+    guard) against a bare ``Master.advance`` of the same native HMBTR loop at Ts/4, 2 simulated seconds:
+    the bookkeeping around the kernel should cost little next to the stepping itself."""
+    from orchestrator.master import simulate
+
+    step, stop = 5e-5, 2.0
+    s = load_system(hmbtr_native, parameter_set="levitation")
+    n = n_steps_for(0.0, stop, step)
+    try:
+        result = benchmark.pedantic(
+            lambda: simulate(s, stop_time=stop, step_size=step, algorithm="gauss_seidel",
+                             result_file=tmp_path / "run.csv"),
+            rounds=3, iterations=1)
+        with Master(s, step_size=step, algorithm="gauss_seidel", record=result.names) as master:
+            walls = []
+            for _ in range(3):
+                if master._initialized:
+                    master.reset()
+                master.initialize(0.0, stop_time=stop)
+                rows = np.empty((n, len(master.record_names)))
+                t0 = time.perf_counter()
+                master.advance(n, record=rows)
+                walls.append(time.perf_counter() - t0)
+        assert np.array_equal(rows.view(np.uint64), result.values[1:].view(np.uint64))
+    finally:
+        s.close()
+    ours = benchmark.stats.stats.min
+    info = {"simulate_us_per_step": 1e6 * ours / n, "advance_us_per_step": 1e6 * min(walls) / n,
+            "overhead_ratio": ours / min(walls), "machine": bench.machine_info()}
+    benchmark.extra_info.update(info)
+    print(f"\nsimulate {info['simulate_us_per_step']:.2f} us/step (with CSV), Master.advance "
+          f"{info['advance_us_per_step']:.2f} us/step: ratio {info['overhead_ratio']:.2f}")

@@ -71,6 +71,8 @@ _KIND_TO_CAUSALITY = {
 }
 #: Wall time between two flushes of the result file [s] (and always at the end of a run).
 FLUSH_SECONDS = 0.5
+#: Largest number of steps :func:`simulate` hands :meth:`Master.advance` at once.
+MAX_CHUNK_STEPS = 65536
 #: Most macro steps one run may have (a larger count is refused before anything is allocated).
 MAX_STEPS = 100_000_000
 #: Largest in-memory result (rows x recorded variables x 8 bytes) of :func:`simulate` [bytes].
@@ -863,10 +865,12 @@ class Master:
         if self._kernel is not None:
             self._kernel.advance(self, n_steps, inputs, record, self._rec_probe)
             return
+        crumb = self.crumb
         for j in range(n_steps):
             self.step(None if inputs is None else inputs[j])
             if record is not None:
                 self.sample(record[j])
+                crumb[0] = self._n  # as the kernel does: the rows up to this step are whole
 
     def timing(self) -> dict[str, float]:
         """Wall time spent in fmi2DoStep per component since construction [s]."""
@@ -1077,24 +1081,36 @@ def simulate(
                 master.sample(rows[0])
                 ready = 1
                 crumb[0] = 0.0
-                step, sample = master.step, master.sample
+                has_inputs = u.shape[1] > 0
+                n, chunk = 0, 1
                 next_flush = clock() + FLUSH_SECONDS
-                for n in range(1, n_steps + 1):
-                    step(u[n])
-                    sample(rows[n])
+                while n < n_steps:
+                    # Master.advance runs a chunk without returning to Python (the compiled kernel), so
+                    # flushes, signals and the progress bar wait for its end: chunks grow while they take
+                    # less than a twentieth of the flush period.
+                    k = min(chunk, n_steps - n)
+                    c0 = clock()
+                    master.advance(k, inputs=u[n + 1 : n + 1 + k] if has_inputs else None,
+                                   record=rows[n + 1 : n + 1 + k])
+                    n += k
                     ready = n + 1
                     crumb[0] = n
-                    if writer is not None and clock() >= next_flush:
+                    now = clock()
+                    if now - c0 < FLUSH_SECONDS / 20:
+                        chunk = min(2 * chunk, MAX_CHUNK_STEPS)
+                    if writer is not None and now >= next_flush:
                         flush()
                         guard.check()
                         next_flush = clock() + FLUSH_SECONDS
-                    if bar is not None and n % 1000 == 0:
-                        bar.update(1000)
+                    if bar is not None:
+                        bar.update(k)
                 if guard.signum is not None:
                     raise RunInterrupted(guard.signum)
             except FmuDiscard as exc:
                 stopped = f"{exc}; stopped at t={master.time:.9g} s"
             except BaseException as exc:
+                if ready:  # steps of an unfinished chunk that completed are recorded too
+                    ready = master.n + 1
                 if guard.signum is not None and not isinstance(exc, RunInterrupted):
                     # The signal arrived inside an FMU (pythonfmu turns the exception into fmi2Error).
                     exc = RunInterrupted(guard.signum)

@@ -74,6 +74,10 @@ class CoSimResult:
         return path
 
 
+#: Rows formatted per string in :meth:`CsvWriter.write` (bounds the text held in memory at once).
+_ROWS_PER_WRITE = 16384
+
+
 class CsvWriter:
     """Append rows of a time series to a CSV file as a run progresses (context manager)."""
 
@@ -89,7 +93,12 @@ class CsvWriter:
         """Append rows ``time[i], values[i, :]`` and flush them to disk."""
         if len(time):
             block = np.column_stack([time, values])
-            np.savetxt(self._fh, block, delimiter=",", fmt="%.17g")
+            # One printf-style format over many rows at once: the same text as np.savetxt(fmt="%.17g")
+            # (exact round trip of float64) at about twice its speed; savetxt formats row by row in Python.
+            row = ",".join(["%.17g"] * block.shape[1]) + "\n"
+            for i in range(0, len(block), _ROWS_PER_WRITE):
+                part = block[i : i + _ROWS_PER_WRITE]
+                self._fh.write((row * len(part)) % tuple(part.ravel().tolist()))
             self._fh.flush()
             self.rows += len(time)
 

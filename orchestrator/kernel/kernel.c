@@ -267,6 +267,7 @@ RC_EXPORT int rc_run(const rc_plan *p, int64_t n0, int64_t n_steps, const double
                 for (int64_t j = 0; j < p->n_record; ++j) out[j] *= p->record_factor[j];
                 for (int64_t j = 0; j < p->n_record; ++j) out[j] += p->record_offset[j];
             }
+            crumb[0] = (double)(n + 1); /* rows 0 .. n + 1 are whole: an isolated run's parent keeps them */
         }
     }
     report->steps_done = n_steps;
