@@ -9,12 +9,10 @@ from __future__ import annotations
 import shutil
 import subprocess
 import sys
-import zipfile
 
 import numpy as np
 import pytest
-from fmpy import read_model_description
-from twin import run
+from twin import host_args, host_run, host_runs_agree, outputs_of, run
 
 from fmus.native import compile as cc
 
@@ -30,31 +28,15 @@ def host(tmp_path_factory):
     return exe
 
 
-def _host_args(host, fmu, folder, lib=None):
-    with zipfile.ZipFile(fmu) as z:
-        z.extractall(folder)
-    md = read_model_description(str(fmu))
-    vr = {v.name: v.valueReference for v in md.modelVariables}
-    outs = [v.name for v in md.modelVariables if v.causality == "output"]
-    lib = lib or folder / "binaries" / "linux64" / f"{md.coSimulation.modelIdentifier}.so"
-    args = ["env", "-i", str(host), str(lib), (folder / "resources").as_uri(), md.guid, str(N_STEPS), repr(H),
-            str(vr["AMB_DE.Fx"]), *(str(vr[n]) for n in outs)]
-    return args, outs
-
-
-def _host_run(args):
-    proc = subprocess.run(args, capture_output=True, text=True, timeout=60)
-    assert proc.returncode == 0, (proc.returncode, proc.stderr[-500:])
-    return [float(v) for v in proc.stdout.split("RESULT", 1)[1].split()]
+def _host_args(host, fmu, folder):
+    outs = outputs_of(fmu)
+    return host_args(host, fmu, folder, input_name="AMB_DE.Fx", outputs=outs, n_steps=N_STEPS, h=H), outs
 
 
 def test_native_rotor_runs_in_a_c_host_with_an_empty_environment(host, native_rotor, tmp_path):
     # a space in the path: the resource URI is percent-encoded
     args, outs = _host_args(host, native_rotor, tmp_path / "my fmu")
-    results = []
-    for _ in range(20):
-        results.append(_host_run(args))
-    assert all(r == results[0] for r in results)
+    results = [host_runs_agree(args)]
     schedule = [{"AMB_DE.Fx": 10.0 * np.sin(0.05 * k)} for k in range(N_STEPS)]
     ref = run(native_rotor, schedule, outs, h=H)[-1]
     assert np.abs(ref).max() > 1e-7
@@ -65,11 +47,11 @@ def test_sources_rebuild_with_the_documented_command(host, native_rotor, tmp_pat
     """docs/fmus.md's rebuild line, with the system's C compiler when there is one (else Zig's)."""
     folder = tmp_path / "fmu"
     args, _ = _host_args(host, native_rotor, folder)
-    shipped = _host_run(args)
+    shipped = host_run(args)
     src = folder / "sources"
     compiler = [shutil.which("cc")] if shutil.which("cc") else [sys.executable, "-m", "ziglang", "cc"]
     lib = tmp_path / "hmbtr_rotor.so"
     subprocess.run([*compiler, "-std=c99", "-O2", "-shared", "-fPIC", "-fvisibility=hidden", "-o", str(lib),
                     str(src / "fmi2_glue.c"), str(src / "statespace.c"), "-lm"], check=True, capture_output=True)
     args[3] = str(lib)
-    np.testing.assert_allclose(_host_run(args), shipped, rtol=1e-12, atol=1e-12 * np.abs(shipped).max())
+    np.testing.assert_allclose(host_run(args), shipped, rtol=1e-12, atol=1e-12 * np.abs(shipped).max())

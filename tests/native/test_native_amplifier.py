@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 from test_host import host  # noqa: F401 - H1's C host fixture (fmus/native/c/host.c)
-from twin import Driven
+from twin import Driven, exit_init_log
 
 from fmus.amplifier import AmplifierParameters
 from fmus.amplifier.actuator import coil_inductance
@@ -60,10 +60,7 @@ def drive(fmu, params, u, x, x_after, *, h=H):
     """Outputs (n + 1, 20): at the start, then after each step (with ``x_after`` set)."""
     d = Driven(fmu, "amplifier")
     try:
-        d.fmu.setupExperiment(startTime=0.0)
-        d.fmu.enterInitializationMode()
-        d.set(params)
-        d.fmu.exitInitializationMode()
+        d.initialize(params)
         rows = [d.get(OUTPUTS)]
         for k in range(len(u)):
             d.set({f"axis_{j + 1}.u": u[k, j] for j in range(N_AXES)}
@@ -158,18 +155,6 @@ def test_step_response_and_force_law_closed_form(fmus):
     assert rows[0, col("F_mean")] == rows[0, col("F")]  # before the first step
 
 
-def _exit_init_error(fmu, params, capfd) -> str:
-    d = Driven(fmu, "amplifier")
-    try:
-        d.fmu.setupExperiment(startTime=0.0)
-        d.fmu.enterInitializationMode()
-        d.set(params)
-        with pytest.raises(Exception):  # noqa: B017 - FMPy raises a plain Exception on fmi2Error
-            d.fmu.exitInitializationMode()
-    finally:
-        d.close()
-    return capfd.readouterr().out
-
 
 @pytest.mark.parametrize(
     ("params", "named"),
@@ -182,7 +167,7 @@ def _exit_init_error(fmu, params, capfd) -> str:
     ],
 )
 def test_bad_parameter_is_an_error_naming_it(fmus, capfd, params, named):
-    log = _exit_init_error(fmus["native"], params, capfd)
+    log = exit_init_log(fmus["native"], params, capfd, "amplifier")
     assert named in log
     assert len([line for line in log.splitlines() if named in line]) == 1
 
@@ -194,18 +179,12 @@ def test_reset_and_second_instance_repeat_the_run(fmus):
     other = Driven(fmus["native"], "amplifier_2")  # a second instance in the same process
     try:
         for inst in (d, other):
-            inst.fmu.setupExperiment(startTime=0.0)
-            inst.fmu.enterInitializationMode()
-            inst.set({"supply_voltage": 5.0})
-            inst.fmu.exitInitializationMode()
+            inst.initialize({"supply_voltage": 5.0})
         for k in range(20):  # disturb the first instance, then reset it
             d.set({"axis_1.u": 3.0})
             d.fmu.doStep(currentCommunicationPoint=k * H, communicationStepSize=H)
         d.fmu.reset()
-        d.fmu.setupExperiment(startTime=0.0)
-        d.fmu.enterInitializationMode()
-        d.set({"supply_voltage": 5.0})
-        d.fmu.exitInitializationMode()
+        d.initialize({"supply_voltage": 5.0})
         rows = {id(d): [d.get(OUTPUTS)], id(other): [other.get(OUTPUTS)]}
         for k in range(len(u)):
             for inst in (d, other):
@@ -273,27 +252,12 @@ def test_runs_in_a_c_host_with_an_empty_environment(host, fmus, tmp_path):  # no
     """H1's C host (no Python in the process, ``env -i``; ``-n``: nonlinear model), 20 of 20 runs:
     re-instantiation, two instances at once and reset reproduce the first run; the outputs equal FMPy's.
     Input axis_1.u = 10 sin(0.05 k) V: current limits and the voltage-limited slew are both hit."""
-    import subprocess
-    import zipfile
-
-    from fmpy import read_model_description
-    from twin import run
+    from twin import host_args, host_runs_agree, run
 
     fmu = fmus["native"]
-    with zipfile.ZipFile(fmu) as z:
-        z.extractall(tmp_path / "my fmu")
-    md = read_model_description(str(fmu))
-    vr = {v.name: v.valueReference for v in md.modelVariables}
-    lib = tmp_path / "my fmu" / "binaries" / "linux64" / f"{md.coSimulation.modelIdentifier}.so"
     n = 300
-    args = ["env", "-i", str(host), "-n", str(lib), (tmp_path / "my fmu" / "resources").as_uri(), md.guid,
-            str(n), repr(H), str(vr["axis_1.u"]), *(str(vr[name]) for name in OUTPUTS)]
-    results = []
-    for _ in range(20):
-        proc = subprocess.run(args, capture_output=True, text=True, timeout=60)
-        assert proc.returncode == 0, (proc.returncode, proc.stderr[-500:])
-        results.append([float(v) for v in proc.stdout.split("RESULT", 1)[1].split()])
-    assert all(r == results[0] for r in results)
+    result = host_runs_agree(host_args(host, fmu, tmp_path / "my fmu", input_name="axis_1.u", outputs=OUTPUTS,
+                                       n_steps=n, h=H, nonlinear=True))
     ref = run(fmu, [{"axis_1.u": 10.0 * np.sin(0.05 * k)} for k in range(n)], OUTPUTS, h=H)[-1]
     assert abs(ref[col("i_c")]) > 0.5  # axis_1.i_c follows the command
-    np.testing.assert_array_equal(results[0], ref)
+    np.testing.assert_array_equal(result, ref)

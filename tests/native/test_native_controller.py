@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from test_host import host  # noqa: F401 - H1's C host fixture (fmus/native/c/host.c)
-from twin import Driven
+from twin import Driven, exit_init_log
 
 from fmus.build import build_fmu
 from fmus.controller import ControllerParameters, controller_channels, controller_discrete_ss
@@ -66,10 +66,7 @@ def drive(fmu, params: dict, h: float, y, exc, *, t0=0.0, name="controller"):
     """Outputs (n + 1, 8) of ``fmu`` (u, v per channel), at the start and after each step."""
     d = Driven(fmu, name)
     try:
-        d.fmu.setupExperiment(startTime=t0)
-        d.fmu.enterInitializationMode()
-        d.set(params)
-        d.fmu.exitInitializationMode()
+        d.initialize(params, start_time=t0)
         rows = [d.get(OUTPUTS)]
         for k in range(len(y)):
             d.set({f"ch_{j + 1}.y": y[k, j] for j in range(N_CH)} | {f"ch_{j + 1}.exc": exc[k, j] for j in range(N_CH)})
@@ -228,18 +225,6 @@ def test_law_spellings_share_one_design(fmus):
     assert np.array_equal(a, b)
 
 
-def _exit_init_log(fmu, params, capfd, name="controller") -> str:
-    d = Driven(fmu, name)
-    try:
-        d.fmu.setupExperiment(startTime=0.0)
-        d.fmu.enterInitializationMode()
-        d.set(params)
-        with pytest.raises(Exception):  # noqa: B017 - FMPy raises a plain Exception on fmi2Error
-            d.fmu.exitInitializationMode()
-    finally:
-        d.close()
-    return capfd.readouterr().out
-
 
 OTHER_LAW = json.dumps({"kind": "siso", "channels": [1], "blocks": [{"type": "gain", "k": 2.0}]})
 
@@ -258,7 +243,7 @@ OTHER_LAW = json.dumps({"kind": "siso", "channels": [1], "blocks": [{"type": "ga
     ],
 )
 def test_bad_input_is_an_error_naming_the_parameter(fmus, capfd, params, named):
-    log = _exit_init_log(fmus["native"], params, capfd)
+    log = exit_init_log(fmus["native"], params, capfd, "controller")
     lines = [line for line in log.splitlines() if named in line]
     assert len(lines) == 1, log
     if "law" in params:
@@ -270,18 +255,12 @@ def test_reset_restarts_the_sample_clock(fmus):
     first = drive(fmus["native"], {"extra_delay": 0.3 * TS}, TS / 4, y, exc)
     d = Driven(fmus["native"], "controller")
     try:
-        d.fmu.setupExperiment(startTime=0.0)
-        d.fmu.enterInitializationMode()
-        d.set({"extra_delay": 0.3 * TS})
-        d.fmu.exitInitializationMode()
+        d.initialize({"extra_delay": 0.3 * TS})
         for k in range(13):
             d.set({"ch_1.y": 1e-4})
             d.fmu.doStep(currentCommunicationPoint=k * TS / 4, communicationStepSize=TS / 4)
         d.fmu.reset()
-        d.fmu.setupExperiment(startTime=0.0)
-        d.fmu.enterInitializationMode()
-        d.set({"extra_delay": 0.3 * TS})
-        d.fmu.exitInitializationMode()
+        d.initialize({"extra_delay": 0.3 * TS})
         rows = [d.get(OUTPUTS)]
         for k in range(len(y)):
             d.set({f"ch_{j + 1}.y": y[k, j] for j in range(N_CH)} | {f"ch_{j + 1}.exc": exc[k, j] for j in range(N_CH)})
@@ -303,30 +282,15 @@ def test_runs_in_a_c_host_with_an_empty_environment(host, fmus, tmp_path):  # no
     """H1's C host (no Python in the process, ``env -i``), 20 of 20 runs: re-instantiation, two instances
     and reset reproduce the first run; the outputs equal FMPy's. The input is the excitation of channel 3,
     which the default law does not use (c_k = e_k, linear: the host's doubled-input check holds)."""
-    import subprocess
-    import zipfile
-
-    from fmpy import read_model_description
-    from twin import run
+    from twin import host_args, host_runs_agree, run
 
     fmu = fmus["native"]
-    with zipfile.ZipFile(fmu) as z:
-        z.extractall(tmp_path / "my fmu")
-    md = read_model_description(str(fmu))
-    vr = {v.name: v.valueReference for v in md.modelVariables}
-    lib = tmp_path / "my fmu" / "binaries" / "linux64" / f"{md.coSimulation.modelIdentifier}.so"
     h, n = TS / 4, 200
-    args = ["env", "-i", str(host), str(lib), (tmp_path / "my fmu" / "resources").as_uri(), md.guid, str(n),
-            repr(h), str(vr["ch_3.exc"]), *(str(vr[name]) for name in OUTPUTS)]
-    results = []
-    for _ in range(20):
-        proc = subprocess.run(args, capture_output=True, text=True, timeout=60)
-        assert proc.returncode == 0, (proc.returncode, proc.stderr[-500:])
-        results.append([float(v) for v in proc.stdout.split("RESULT", 1)[1].split()])
-    assert all(r == results[0] for r in results)
+    result = host_runs_agree(host_args(host, fmu, tmp_path / "my fmu", input_name="ch_3.exc", outputs=OUTPUTS,
+                                       n_steps=n, h=h))
     ref = run(fmu, [{"ch_3.exc": 10.0 * np.sin(0.05 * k)} for k in range(n)], OUTPUTS, h=h)[-1]
     assert abs(ref[4]) > 1.0  # ch_3.u carries the sampled, delayed excitation
-    np.testing.assert_array_equal(results[0], ref)
+    np.testing.assert_array_equal(result, ref)
 
 
 LIBCOSIM = """

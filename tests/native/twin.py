@@ -3,10 +3,13 @@
 from __future__ import annotations
 
 import shutil
+import subprocess
 import tempfile
+import zipfile
 from pathlib import Path
 
 import numpy as np
+import pytest
 from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Slave
 
@@ -18,11 +21,16 @@ class Driven:
         self.dir = extract(str(fmu), unzipdir=tempfile.mkdtemp(prefix="rc_native_test_"))
         self.md = read_model_description(self.dir)
         self.vars = {v.name: v for v in self.md.modelVariables}
-        kw = {"fmiCallLogger": None}
         self.fmu = FMU2Slave(guid=self.md.guid, unzipDirectory=self.dir,
                              modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName=instance_name)
         self.fmu.instantiate(loggingOn=False, **({"callbacks": None} if logger is None else {}))
-        del kw
+
+    def initialize(self, values: dict, *, start_time: float = 0.0) -> None:
+        """setupExperiment, set ``values`` in initialization mode, exitInitializationMode."""
+        self.fmu.setupExperiment(startTime=start_time)
+        self.fmu.enterInitializationMode()
+        self.set(values)
+        self.fmu.exitInitializationMode()
 
     def set(self, values: dict):
         by_type = {}
@@ -51,6 +59,20 @@ class Driven:
             pass
         self.fmu.freeInstance()
         shutil.rmtree(self.dir, ignore_errors=True)
+
+
+def exit_init_log(fmu, values: dict, capfd, instance_name: str) -> str:
+    """What the FMU logs (captured stdout) when ``values`` make fmi2ExitInitializationMode fail."""
+    d = Driven(fmu, instance_name)
+    try:
+        d.fmu.setupExperiment(startTime=0.0)
+        d.fmu.enterInitializationMode()
+        d.set(values)
+        with pytest.raises(Exception):  # noqa: B017 - FMPy raises a plain Exception on fmi2Error
+            d.fmu.exitInitializationMode()
+    finally:
+        d.close()
+    return capfd.readouterr().out
 
 
 def run(fmu, schedule, outputs, *, parameters=None, h=2e-4, t0=0.0):
@@ -89,3 +111,32 @@ def relative_error(a, b) -> float:
 def copy_fmu(src, dst: Path) -> Path:
     shutil.copy2(src, dst)
     return dst
+
+
+def host_args(host, fmu, folder: Path, *, input_name: str, outputs, n_steps: int, h: float,
+              nonlinear: bool = False, lib=None) -> list[str]:
+    """Command line of fmus/native/c/host.c for ``fmu`` unpacked into ``folder``, under ``env -i``.
+
+    ``nonlinear`` skips the host's doubled-input linearity check (``-n``); ``lib`` replaces the binary.
+    """
+    with zipfile.ZipFile(fmu) as z:
+        z.extractall(folder)
+    md = read_model_description(str(fmu))
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    lib = lib or folder / "binaries" / "linux64" / f"{md.coSimulation.modelIdentifier}.so"
+    return ["env", "-i", str(host), *(["-n"] if nonlinear else []), str(lib), (folder / "resources").as_uri(),
+            md.guid, str(n_steps), repr(h), str(vr[input_name]), *(str(vr[name]) for name in outputs)]
+
+
+def host_run(args) -> list[float]:
+    """Run the C host once; it must exit 0. Returns the outputs it printed after ``RESULT``."""
+    proc = subprocess.run(args, capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 0, (proc.returncode, proc.stderr[-500:])
+    return [float(v) for v in proc.stdout.split("RESULT", 1)[1].split()]
+
+
+def host_runs_agree(args, runs: int = 20) -> list[float]:
+    """Run the C host ``runs`` times: every run exits 0 and prints the same outputs; returns them."""
+    results = [host_run(args) for _ in range(runs)]
+    assert all(r == results[0] for r in results)
+    return results[0]
