@@ -212,13 +212,14 @@ def build_any(kind: str, out_dir, *, native: bool = False, **kwargs) -> Path:
     return build_fmu(kind, out_dir, **kwargs)
 
 
-def build_all(out_dir, *, rotors=(), native: bool = False) -> list[Path]:
+def build_all(out_dir, *, rotors=(), native: bool = False, controller_ssp=()) -> list[Path]:
     """Build every discoverable subsystem FMU, plus one rotor FMU per definition in ``rotors``.
 
     ``examples/hmbtr/rotor.toml`` (as ``hmbtr_rotor``) is built too when it exists, and the PMB structure FMUs
     of :data:`PMB_STRUCTURES` (``pmb_structure``, ``pmb_structure_verification``). A slave whose import or
     build fails is skipped with a warning. ``native``: build the native (C) variant of every kind that has
-    one (fmus/native), pythonfmu for the others.
+    one (fmus/native), pythonfmu for the others. ``controller_ssp``: SSD/.ssv paths whose controller laws the
+    native controller holds besides the examples' (:func:`fmus.native.controller.build_native_controller`).
     """
     for r in rotors:  # fail before building anything
         r = r[0] if isinstance(r, tuple) else r
@@ -228,8 +229,13 @@ def build_all(out_dir, *, rotors=(), native: bool = False) -> list[Path]:
     for kind in discover_slaves():
         if kind == "rotor":
             continue
+        kw = {}
+        if native and kind == "controller" and controller_ssp:
+            from fmus.native.controller import example_ssp_files
+
+            kw["ssp_files"] = [*example_ssp_files(), *map(Path, controller_ssp)]
         try:
-            paths.append(build_any(kind, out_dir, native=native))
+            paths.append(build_any(kind, out_dir, native=native, **kw))
         except Exception as exc:  # noqa: BLE001 - a broken peer slave must not stop the others
             warnings.warn(f"skipping FMU {kind!r}: {type(exc).__name__}: {exc}", stacklevel=2)
     rotor_list = [(r, None) if not isinstance(r, tuple) else r for r in rotors]

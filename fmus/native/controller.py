@@ -279,7 +279,7 @@ def collect_laws(paths) -> list[tuple[str, float]]:
 
 
 def example_ssp_files() -> list[Path]:
-    """The SSDs and ``.ssv`` files of the repository's ``examples/`` (what ``build-fmus --native`` designs)."""
+    """The SSDs and ``.ssv`` files of the repository's ``examples/`` (what ``build-fmus`` designs)."""
     from fmus.build import REPO_ROOT
 
     ex = REPO_ROOT / "examples"

@@ -1,7 +1,7 @@
 """``rotorcosim demo`` — the flagship demo: the HMBTR rig from rotor model to closed-loop identification.
 
 1. Campbell diagram of the finite-element HMBTR rotor (thesis Tables 13 and 2) with its critical speeds.
-2. Build the subsystem FMUs and install them into the examples.
+2. Build the subsystem FMUs (native C where a kind has one) and install them into the examples.
 3. Co-simulate the levitation transient of the HMBTR closed loop (rotor, amplifiers, 5 kHz PID controller).
 4. Identify the closed-loop FRF matrix by multisine in co-simulation, beside the analytic loop model.
 
@@ -11,6 +11,7 @@ Everything lands in ``--out`` (PNG plots, CSV, JSON) and the summary says where.
 from __future__ import annotations
 
 import json
+import sys
 import time
 from pathlib import Path
 
@@ -27,7 +28,7 @@ def register(sub):
 
 def _step(log, text):
     log.append(text)
-    print(f"[demo] {text}", flush=True)
+    print(f"[demo] {text}", file=sys.stderr, flush=True)  # progress; stdout stays the result (--json)
 
 
 def run(args) -> dict:
@@ -57,14 +58,16 @@ def run(args) -> dict:
     plot_campbell(res, out / "campbell.png", title="HMBTR FE rotor (Tables 13 + 2)")
     crit = [round(float(c)) for c in res.critical_speeds_rpm]
 
-    _step(log, "2/4 building the FMUs (pythonfmu) and installing them into the examples")
-    built = build_all(out / "fmus")
-    install_fmus(out / "fmus", examples)
+    _step(log, "2/4 building the FMUs (native C where a kind has one) and installing them into the examples")
+    built = build_all(out / "fmus", native=True)
+    install_fmus(out / "fmus", examples, native=True)
 
-    _step(log, "3/4 co-simulating the levitation transient (Gauss-Seidel, 200 us, 0.5 s)")
+    sim = SystemSimulator(str(hmbtr), algorithm="gauss_seidel")
+    h = sim.step_size  # the SSD's declared step: controller period / 4 (docs/master.md)
+    _step(log, f"3/4 co-simulating the levitation transient (Gauss-Seidel, {1e6 * h:g} us, 0.5 s)")
     system = load_system(hmbtr, parameter_set="levitation")
     try:
-        r = simulate(system, stop_time=0.5, step_size=2e-4, algorithm="gauss_seidel",
+        r = simulate(system, stop_time=0.5, step_size=h, algorithm="gauss_seidel",
                      result_file=str(out / "levitation.csv"))
     finally:
         system.close()
@@ -73,7 +76,6 @@ def run(args) -> dict:
 
     _step(log, "4/4 closed-loop multisine identification (2 x 2 FRF matrix) vs the analytic loop")
     exp = load_experiment(hmbtr / "experiments" / "multisine.toml")
-    sim = SystemSimulator(str(hmbtr), algorithm="gauss_seidel")
     est, dataset = identify(exp, sim, out / "multisine_dataset", scheduler="serial", progress=True)
     system = load_system(hmbtr)
     try:

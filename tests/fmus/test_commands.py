@@ -53,3 +53,49 @@ def test_build_fmus_bad_rotor_is_one_line_and_exit_2(tmp_path, capsys):
     assert main(["build-fmus", "--out", str(tmp_path), "--rotor", str(tmp_path / "missing.toml")]) == 2
     err = capsys.readouterr().err
     assert "missing.toml" in err and len(err.strip().splitlines()) == 1
+
+
+USER_LAW = '{"kind": "siso", "channels": [1], "blocks": [{"type": "pid", "kp": 1.25, "ki": 0.0, "kd": 0.003}]}'
+
+
+def _user_system(folder):
+    folder.mkdir()
+    (folder / "my_law.ssv").write_text(
+        '<?xml version="1.0" encoding="UTF-8"?>\n'
+        '<ssv:ParameterSet xmlns:ssv="http://ssp-standard.org/SSP1/SystemStructureParameterValues" '
+        'version="1.0" name="mine"><ssv:Parameters>'
+        f"<ssv:Parameter name=\"controller.law\"><ssv:String value='{USER_LAW}'/></ssv:Parameter>"
+        '<ssv:Parameter name="controller.sample_period"><ssv:Real value="1e-4"/></ssv:Parameter>'
+        "</ssv:Parameters></ssv:ParameterSet>\n")
+    return folder
+
+
+def _initializes(fmu, start_values) -> bool:
+    from fmpy import simulate_fmu
+
+    try:
+        simulate_fmu(str(fmu), start_values=start_values, stop_time=1e-3, output_interval=1e-4)
+    except Exception:  # noqa: BLE001 - FMPy raises a plain Exception on fmi2Error
+        return False
+    return True
+
+
+def test_build_fmus_ssp_designs_a_users_own_law_into_the_native_controller(tmp_path, capsys):
+    """A law that is in no example runs in the native controller once its system is given with --ssp;
+    a law in neither is still refused at initialization."""
+    system = _user_system(tmp_path / "my_system")
+    assert main(["build-fmus", "--out", str(tmp_path / "out"), "--examples", "", "--ssp", str(system),
+                 "--json"]) == 0
+    fmu = next(p for p in json.loads(capsys.readouterr().out)["fmus"] if p.endswith("controller.fmu"))
+    assert _initializes(fmu, {"law": USER_LAW, "sample_period": 1e-4})
+    other = USER_LAW.replace("1.25", "1.5")
+    assert not _initializes(fmu, {"law": other, "sample_period": 1e-4})
+
+
+def test_build_fmus_ssp_bad_path_and_python_are_one_line_errors(tmp_path, capsys):
+    (tmp_path / "notes.txt").write_text("x")
+    for extra in (["--ssp", str(tmp_path / "missing")], ["--ssp", str(tmp_path / "notes.txt")],
+                  ["--ssp", str(_user_system(tmp_path / "s")), "--python"]):
+        assert main(["build-fmus", "--out", str(tmp_path / "out"), "--examples", "", *extra]) == 2
+        err = capsys.readouterr().err
+        assert "--ssp" in err and len(err.strip().splitlines()) == 1, err

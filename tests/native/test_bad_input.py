@@ -144,6 +144,6 @@ def test_moving_base_rotation_is_refused_with_the_python_fmu_named(native_dir, t
     host.slave.setReal([host.vr["base.wx"]], [0.1])
     with pytest.raises(Exception, match="fmi2DoStep"):
         host.slave.doStep(1e-3, 1e-3)
-    assert "moving-base rotation needs the Python rotor FMU (build-fmus without --native)" in host.log[-1]
+    assert "moving-base rotation needs the Python rotor FMU (build-fmus --python)" in host.log[-1]
     assert "base.wx" in host.log[-1]
     host.slave.freeInstance()

@@ -247,7 +247,7 @@ def test_bad_input_is_an_error_naming_the_parameter(fmus, capfd, params, named):
     lines = [line for line in log.splitlines() if named in line]
     assert len(lines) == 1, log
     if "law" in params:
-        assert "rebuild with rotorcosim build-fmus --native" in lines[0]
+        assert "rebuild with rotorcosim build-fmus --ssp YOUR_SYSTEM" in lines[0]
 
 
 def test_reset_restarts_the_sample_clock(fmus):

@@ -298,11 +298,11 @@ static const Design *choose_design(rc_instance *inst, Ctl *m)
     if (law_known)
         rc_log(inst, fmi2Error,
                "%s.sample_period: this native FMU holds the law only for other sample periods (not %.17g s); "
-               "rebuild with rotorcosim build-fmus --native", inst->instance_name, ts);
+               "rebuild with rotorcosim build-fmus --ssp YOUR_SYSTEM", inst->instance_name, ts);
     else
         rc_log(inst, fmi2Error,
                "%s.law: this native FMU holds %ld design%s built for other laws; rebuild with rotorcosim "
-               "build-fmus --native", inst->instance_name, m->n_designs, m->n_designs == 1 ? "" : "s");
+               "build-fmus --ssp YOUR_SYSTEM", inst->instance_name, m->n_designs, m->n_designs == 1 ? "" : "s");
     return NULL;
 }
 

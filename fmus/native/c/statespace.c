@@ -600,7 +600,7 @@ static fmi2Status check_base(rc_instance *inst, rotor *r, double t) {
         }
         if (r->rotation && ((k >= 3 && k <= 5) || k == 8)) {
             rc_log(inst, fmi2Error, "rotor FMU: input %s = %g at t = %g s: moving-base rotation needs the Python "
-                   "rotor FMU (build-fmus without --native)", inst->rt.names[r->base_idx[k]], inst->r[r->base_idx[k]], t);
+                   "rotor FMU (build-fmus --python)", inst->rt.names[r->base_idx[k]], inst->r[r->base_idx[k]], t);
             return fmi2Error;
         }
     }
