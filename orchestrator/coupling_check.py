@@ -39,6 +39,7 @@ import numpy as np
 from scipy.optimize import linear_sum_assignment
 
 from fmus.errors import RotorcosimError
+from fmus.rotor._threads import single_thread_blas
 from orchestrator.reference import (
     continuous_inputs,
     continuous_poles,
@@ -254,6 +255,13 @@ def check_coupling(system, *, step_size: float, algorithm: str, tolerances: Tole
     steps. Raises :class:`CouplingCheckError` (or the reference's
     :class:`~orchestrator.reference.NoLinearModelError`) when either model cannot be built.
     """
+    # Hundreds of small dense solves (one per frequency): single-threaded BLAS; two threads synchronizing on
+    # every small call are many times slower on a loaded machine (fmus/rotor/_threads.py).
+    with single_thread_blas():
+        return _check_coupling(system, step_size, algorithm, tolerances, reference, points)
+
+
+def _check_coupling(system, step_size, algorithm, tolerances, reference, points) -> CouplingReport:
     algorithm = algorithm.replace("-", "_")
     ref = reference if reference is not None else reference_from_system(system)
     Ts = ref.sample_period

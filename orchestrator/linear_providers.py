@@ -3,10 +3,11 @@
 A *provider* turns an FMU's parameter values (as the SSP system resolves them, defaults from the FMU's
 modelDescription otherwise) into a :class:`~orchestrator.linear_system.DiscreteComponent` in the
 read-after-step form the Jacobi master sees, using the same physics objects the FMU steps
-(``fmus.amplifier``, ``fmus.controller``, ``fmus.rotor``): the analytic model and the co-simulation
-differ only in numerics. Providers are keyed by the FMU's ``modelName``; an FMU without a provider (a
-third-party FMU) gets a model identified by co-simulating it alone (:mod:`orchestrator.identified_provider`),
-or a one-line error naming it when it cannot be identified.
+(``fmus.amplifier``, ``fmus.controller``, ``fmus.rotor``, ``fmus.support`` through
+:mod:`orchestrator.support_provider`): the analytic model and the co-simulation differ only in numerics.
+Providers are keyed by the FMU's ``modelName``; an FMU without a provider (a third-party FMU) gets a model
+identified by co-simulating it alone (:mod:`orchestrator.identified_provider`), or a one-line error naming
+it when it cannot be identified.
 
 Each provider also declares *tags* (what its parameters mean physically, for calibration candidates) and
 *metadata* (sizes that give candidates sensible bounds).
@@ -262,6 +263,15 @@ PROVIDERS.update({
 })
 
 
+def _register_support():
+    from orchestrator import support_provider as sp
+
+    PROVIDERS[sp.KIND] = Provider(sp.build, sp.tags, sp.metadata, sp.resolve)
+
+
+_register_support()  # the viscoelastic ring support (exact Hermite step map, orchestrator/support_provider.py)
+
+
 def fmu_kind(fmu: Path) -> str:
     """The project FMU kind of ``fmu`` (its modelName; a rotor FMU is named after its rotor but carries
     the rotor model file), or its modelName for any other FMU."""
@@ -308,7 +318,7 @@ def loop_from_system(system, *, step_size: float, algorithm: str = "jacobi") -> 
     for c in structure.components:
         if c.step_multiple != 1:
             raise WiringError(f"component {c.name!r}: step multiple {c.step_multiple}; the analytic model "
-                              "needs every component at the macro step")
+                              "needs every component at the macro step (remove its rc:Step multiple)")
         kind = fmu_kind(c.source)
         prov = PROVIDERS.get(kind)
         if prov is None:

@@ -354,6 +354,45 @@ def _vendor_sampled(xml: Path) -> bool:
                for tool in root.iterfind("VendorAnnotations/Tool"))
 
 
+def check_sampled_steps(system: System, step_size: float) -> None:
+    """Refuse a macro step that does not divide a sampled component's ``sample_period``, before any FMU runs.
+
+    The sampled controller accepts any step (it samples every ``t_k`` inside the step from the inputs set
+    before it), but with ``h != Ts / N`` it samples at varying phases of the steps and, for ``h > Ts``,
+    several times from one held input: not the fixed-rate loop that the declared timing, the analytic model
+    and ``check-coupling`` describe. Components without a ``sample_period`` parameter (a third-party sampled
+    FMU) are not checked: their period is not known here.
+
+    Raises
+    ------
+    DefinitionError
+        Naming the SSD, the component's ``sample_period`` and the steps ``Ts / N`` nearest the one given.
+    """
+    for comp in system.structure.components:
+        var = system.descriptions[comp.name].variables.get("sample_period")
+        if var is None or not is_sampled(system, comp.name):
+            continue
+        pv = system.structure.parameters.get(comp.name, {}).get("sample_period")
+        try:
+            Ts = float(getattr(pv, "value", pv) if pv is not None else var.start)
+        except (TypeError, ValueError):
+            continue  # no usable period: the FMU's own check names it at initialization
+        h = float(step_size) * comp.step_multiple
+        if not (math.isfinite(Ts) and Ts > 0):
+            continue
+        n = Ts / h
+        if round(n) >= 1 and abs(n - round(n)) <= 1e-9 * n:
+            continue
+        steps = sorted({Ts / max(1, math.floor(n)), Ts / max(1, math.ceil(n))}, reverse=True)
+        what = f"the macro step {h:g} s" if comp.step_multiple == 1 else (
+            f"its step {comp.step_multiple} x {float(step_size):g} s = {h:g} s")
+        use = " or ".join(f"{x / comp.step_multiple:g}" for x in steps)
+        raise DefinitionError(
+            system.structure.file, f"{comp.name}.sample_period",
+            f"{what} does not divide the sampling period Ts = {Ts:g} s of sampled component {comp.name!r}; "
+            f"use a step Ts/N: {use} s (or change {comp.name}.sample_period)")
+
+
 def execution_order(system: System, *, strict: bool = True) -> tuple[str, ...]:
     """Gauss-Seidel execution order of the components.
 
@@ -486,6 +525,7 @@ class Master:
                 None, "step_size", f"step size must be a positive number, not {step_size!r}"
             )
         self.system, self.step_size, self.algorithm = system, float(step_size), algorithm
+        check_sampled_steps(system, self.step_size)  # before any FMU is instantiated
         self.order = execution_order(system, strict=algorithm == "gauss_seidel")
         self._links_to = {link.end: link for link in system.links}
         self._slots: dict[str, int] = {name: i for i, name in enumerate(system.inputs)}

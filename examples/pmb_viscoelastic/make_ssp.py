@@ -8,8 +8,11 @@ Writes, for each configuration (parameter set of ``system.toml``) in :data:`CONF
   System inputs: ``speed`` [rad/s] and the rotating unbalance force ``<case>_Fx``, ``<case>_Fy`` [N] at each
   unbalance station; system outputs: the relative (rotor minus stator) deflection ``<plane>_x``, ``<plane>_y``
   and the absolute rotor displacement ``<plane>_rotor_x``, ``<plane>_rotor_y`` in each PMB plane [m].
-  Gauss-Seidel (the structure has no feedthrough, so it steps first and the rings see its new state:
-  exact for the rings, see fmus/support/slave.py), step 2e-5 s (docs/validation_notes/pmb_viscoelastic.md).
+  Gauss-Seidel in the order structure, rings (the structure has no feedthrough, so it steps first and the
+  rings see its new state: exact for the rings, see fmus/support/slave.py), step 2.5e-6 s: the structure holds
+  the ring forces over the step, an O(h) error that moves the 470 Hz stator mode's damping ratio by -0.011 at
+  2e-5 s; 2.5e-6 s is the largest 2e-5 s / N that ``rotorcosim check-coupling`` passes (0.5 dB, 3 deg,
+  poles 1 % / 0.002 in zeta, 5 Hz - 1 kHz; docs/validation_notes/pmb_viscoelastic.md, docs/master.md).
 - an ``.ssv`` with the ring FMUs' material (Prony series, shift law), geometry and temperature.
 
 ``tests/support/test_pmb_cosim.py`` checks that the files here are what this script writes.
@@ -21,7 +24,7 @@ from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
 SYSTEM = HERE / "system.toml"
-STEP_SIZE = 2e-5  # s, see the module docstring
+STEP_SIZE = 2.5e-6  # s, see the module docstring
 STOP_TIME = 0.5  # s
 #: (parameter set of system.toml, SSD file, FMU name of the structure)
 CONFIGURATIONS = (
@@ -119,7 +122,8 @@ def ssd_text(parameter_set: str, fmu: str) -> str:
         f'  <ssd:DefaultExperiment startTime="0" stopTime="{STOP_TIME:g}">',
         "    <ssd:Annotations>",
         '      <ssc:Annotation type="org.rotorcosim.step">'
-        f'<rc:Step size="{STEP_SIZE:g}" algorithm="gauss-seidel"/></ssc:Annotation>',
+        f'<rc:Step size="{STEP_SIZE:g}" algorithm="gauss-seidel" '
+        f'order="{" ".join(["structure"] + [f"{r}_ring" for r in rings])}"/></ssc:Annotation>',
         "    </ssd:Annotations>",
         "  </ssd:DefaultExperiment>",
         "</ssd:SystemStructureDescription>",

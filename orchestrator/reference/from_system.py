@@ -250,7 +250,8 @@ def reference_from_system(system, *, speed: float = 0.0, input_hold: float = 0.0
             raise NoLinearModelError(
                 f"check-coupling needs a linear model of every component; {comp.name!r} has none: FMU model "
                 f"{model_name!r} is not one of the kinds the sampled-data reference models "
-                f"({', '.join(SUPPORTED_KINDS)})")
+                f"({', '.join(SUPPORTED_KINDS)}); check a variant of the system without it, with what it "
+                "feeds the rest as system inputs (e.g. prescribed base motion instead of a ship model)")
     return _assemble(system, blocks, ctrl).held(input_hold)
 
 

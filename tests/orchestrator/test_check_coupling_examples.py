@@ -7,8 +7,17 @@ frequency or 0.002 in damping ratio. The reference holds the system inputs over 
 master defines them, and samples the outputs at the communication points, as the record does; what is left
 is the coupling error of the components with one another.
 
-ship_rotor/SystemStructure.ssd is not here: its ship FMU has no linear model (refused, tested in
-tests/reference/test_check_coupling.py); its periodic_base.ssd replaces the ship by prescribed base motion.
+Declared configurations (each the largest step of its search that passes; numbers measured when chosen):
+hmbtr, hmbtr_modal Gauss-Seidel at Ts/4 = 50 us; onboard_rotor one exact FMU (no coupling);
+pmb_viscoelastic (both SSDs) Gauss-Seidel at 2.5 us: the structure holds the ring forces over the step, which
+moves the 470 Hz stator mode's damping ratio by -0.0109 at 20 us, -0.0055 at 10 us, -0.0027 at 5 us,
+-0.0014 at 2.5 us (first order in h; FRFs within 0.05 dB / 0.41 deg there); ship_rotor/periodic_base.ssd
+Gauss-Seidel at Ts/4 = 25 us: the heavily damped 105 Hz pole (zeta 0.604) moves by +0.0044 at h = Ts,
++0.0022 at Ts/2, +0.0011 at Ts/4 (0.03 dB, 0.19 deg).
+
+ship_rotor/SystemStructure.ssd is not here: its ship FMU has no linear model (refused with what to change,
+tested in tests/reference/test_check_coupling.py); its periodic_base.ssd replaces the ship by prescribed base
+motion.
 """
 
 import json
@@ -17,8 +26,8 @@ import pytest
 
 from orchestrator.cli import main
 
-EXAMPLES = ["hmbtr", "hmbtr_modal", "onboard_rotor", "pmb_viscoelastic", "ship_rotor/periodic_base.ssd"]
-SHIP_STEP = 1e-4  # s, ship_rotor/periodic_base.ssd's declared step (= its controller period)
+EXAMPLES = ["hmbtr", "hmbtr_modal", "onboard_rotor", "pmb_viscoelastic", "pmb_viscoelastic/Verification.ssd",
+            "ship_rotor/periodic_base.ssd"]
 ISSUE_TOLERANCES = ["--tolerance-db", "0.5", "--tolerance-deg", "3", "--fmin", "5", "--fmax", "1000",
                     "--pole-tolerance", "0.01", "--zeta-tolerance", "0.002"]
 
@@ -41,27 +50,12 @@ def _failures(out) -> str:
 
 @pytest.mark.parametrize("example", EXAMPLES)
 def test_declared_configuration_meets_the_issue_tolerances(built_examples, capsys, example):
-    """Pass, unless a component has no linear provider: the co-simulation side then is a model identified by
-    co-simulating that FMU (pmb_viscoelastic's viscoelastic supports, today: order 36 from 256 steps, which
-    cannot resolve the slow Prony terms), the check measures identification error as well, and what must
-    hold is that the report says so. With an exact support provider this test requires the pass."""
+    """Every component has an exact linear provider (none identified by co-simulation), and the declared
+    scheme and step pass with the issue's tolerances."""
     out = _check(capsys, built_examples / example)
     assert out["channels"], "every example has an input -> output path"
-    if out["identified_components"]:
-        assert example == "pmb_viscoelastic", f"{example}: unexpected identified components"
-        assert sorted(out["identified_components"]) == ["lower_ring", "upper_ring"]
-        assert "identification" in out["note"] and out["identified_components"]["upper_ring"]["order"] > 0
-        return
-    if example == "ship_rotor/periodic_base.ssd" and out["step_size"] == SHIP_STEP:
-        # Characterization, not a pass (lead's decision: the ship loop keeps h = Ts = 100 us this session).
-        # Measured: FRFs within 0.12 dB / 0.75 deg, pole frequencies within 0.011 %, but the heavily damped
-        # 105 Hz pole (zeta 0.604) moves by +0.0044 in damping ratio (tolerance 0.002); h = Ts/2: +0.0022,
-        # h = Ts/4 passes (+0.0011, 0.03 dB, 0.19 deg). Declaring a smaller step makes this test require the pass.
-        assert out["worst_db"] <= 0.5 and out["worst_deg"] <= 3.0 and out["worst_pole_rel_shift"] <= 0.01
-        failing = [p for p in out["poles"] if not p["passed"]]
-        assert failing and all(abs(p["reference_hz"] - 105.4) < 0.5 for p in failing)
-        assert out["worst_pole_zeta_change"] == pytest.approx(0.0044, abs=0.0003)
-        return
+    assert not out["identified_components"], f"{example}: {sorted(out['identified_components'])} identified"
+    assert out["poles"], "every example has a complex pole between 5 Hz and 1 kHz"
     assert out["system_inputs"]["treatment"] == "held over the macro step"
     assert out["system_inputs"]["hold_s"] == out["step_size"]
     if example.startswith("hmbtr"):
@@ -82,3 +76,23 @@ def test_a_single_exact_fmu_has_no_coupling_error(built_examples, capsys):
     out = _check(capsys, built_examples / "onboard_rotor")
     assert len(out["channels"]) >= 12
     assert out["worst_db"] < 1e-6 and out["worst_deg"] < 1e-5, (out["worst_db"], out["worst_deg"])
+
+
+def test_pmb_needs_its_small_step_and_the_error_is_first_order(built_examples, capsys):
+    """Why pmb_viscoelastic declares 2.5 us: Gauss-Seidel holds the ring forces over the structure's step, an
+    O(h) error. At 20 us (the run-up experiments' step) the 470 Hz stator mode (zeta 0.144) loses 0.011 in
+    damping ratio -- the 14.4 -> 13.3 % that the exact discrete analysis of that scheme in
+    docs/validation_notes/pmb_viscoelastic.md found independently -- and halving the step halves it."""
+    path = built_examples / "pmb_viscoelastic"
+    dz = {}
+    for h in (2e-5, 1e-5):
+        code = main(["check-coupling", str(path), "--step", repr(h), "--no-search", "--json", *ISSUE_TOLERANCES])
+        captured = capsys.readouterr()
+        assert code == 0, captured.err
+        out = json.loads(captured.out)
+        assert not out["passed"] and not out["identified_components"]
+        worst = max(out["poles"], key=lambda p: abs(p["zeta_change"]))
+        assert abs(worst["reference_hz"] - 470.0) < 5.0 and worst["reference_zeta"] == pytest.approx(0.144, abs=0.002)
+        dz[h] = worst["zeta_change"]
+    assert -0.012 < dz[2e-5] < -0.010  # validation note: 14.4 % -> 13.3 %
+    assert dz[2e-5] / dz[1e-5] == pytest.approx(2.0, rel=0.05)

@@ -63,7 +63,10 @@ def test_base_rotation_beyond_the_declared_validity_stops_with_the_input_named(b
 
 
 def test_ship_motion_beyond_its_small_angle_validity_stops_the_run_with_the_angle_named(built_examples):
-    system = load_system(built_examples / "ship_rotor", parameter_set="law_pid", overrides={"ship.max_angle": 1e-5})
+    # a coarse step for a quick stop; the controller sampled at it (the master refuses a step that does not
+    # divide the sample period): the ship's validity stop is what is tested
+    system = load_system(built_examples / "ship_rotor", parameter_set="law_pid",
+                         overrides={"ship.max_angle": 1e-5, "controller.sample_period": 1e-3})
     try:
         r = simulate(system, stop_time=2.0, step_size=1e-3, algorithm="gauss_seidel",
                      inputs={"speed": lambda tt: np.full_like(tt, SPEED)})

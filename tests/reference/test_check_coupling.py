@@ -69,7 +69,8 @@ def test_system_without_a_linear_model_is_refused(built_examples, capsys):
     code, _, err = _run(capsys, built_examples / "ship_rotor", "--no-search")  # the ship FMU (seakeeping)
     assert code == 2
     assert "check-coupling needs a linear model of every component; 'ship' has none" in err
-    assert len(err.strip().splitlines()) == 1
+    assert "check a variant of the system without it, with what it feeds the rest as system inputs" in err
+    assert len(err.strip().splitlines()) == 1 and "Traceback" not in err
 
 
 def test_step_that_does_not_divide_the_period_is_refused(built_examples, capsys):
