@@ -20,6 +20,11 @@ from fmus.rotor.timoshenko import AXIAL_TORSION_DOFS, LATERAL_DOFS, element_matr
 class ShaftElements:
     """Shaft elements as arrays of shape (n,): lengths, diameters [m] and material [Pa, kg/m^3, -].
 
+    ``outer_d`` and ``inner_d`` are the diameters at each element's left (drive-end) node; ``outer_d_right``
+    and ``inner_d_right`` (optional) those at its right node: elements whose ends differ are linearly
+    tapered (:mod:`fmus.rotor.tapered`), the others use the uniform element. A tapered element uses
+    its outer diameter for mass and stiffness alike (``stiffness_outer_d`` applies to uniform elements).
+
     ``rayleigh_alpha`` [1/s] and ``rayleigh_beta`` [s] (optional, per element): proportional damping
     ``C_e = alpha M_e + beta K_e`` of the element, acting in the fixed frame (material or structural damping of
     a non-rotating shaft; the circulatory, speed-proportional part of rotating internal damping is not
@@ -36,6 +41,17 @@ class ShaftElements:
     stiffness_outer_d: np.ndarray
     rayleigh_alpha: np.ndarray | None = None
     rayleigh_beta: np.ndarray | None = None
+    outer_d_right: np.ndarray | None = None
+    inner_d_right: np.ndarray | None = None
+
+    def tapered(self) -> np.ndarray:
+        """Boolean mask (n,) of the elements whose two ends differ."""
+        t = np.zeros(self.length.size, bool)
+        if self.outer_d_right is not None:
+            t |= np.asarray(self.outer_d_right, float) != np.asarray(self.outer_d, float)
+        if self.inner_d_right is not None:
+            t |= np.asarray(self.inner_d_right, float) != np.asarray(self.inner_d, float)
+        return t
 
 
 @dataclass(frozen=True)
@@ -57,6 +73,10 @@ class RotorModel:
     M_rot : (n, n) ndarray or None
         The diametral (rotary) share of ``M`` [kg m^2 on tilts]: what the moving-base terms need to tell
         rotary from translational inertia (:mod:`fmus.rotor.moving_base`).
+    magnetic_bearings : tuple of MagneticBearing
+        Active magnetic bearings (:mod:`fmus.rotor.magnetic_bearing`). Their controller states are extra
+        massless coordinates after the node DOFs (``n_dofs`` counts them; ``n_node_dofs`` does not): ``M``
+        is then singular and the model is solved in full (modes, Campbell), not reduced.
     """
 
     node_z: np.ndarray
@@ -69,10 +89,20 @@ class RotorModel:
     stations: dict = field(default_factory=dict)
     name: str = ""
     M_rot: np.ndarray | None = None
+    magnetic_bearings: tuple = ()
 
     @property
     def n_nodes(self) -> int:
         return self.node_z.size
+
+    @property
+    def n_node_dofs(self) -> int:
+        """Number of mechanical (node) DOFs; the controller states of magnetic bearings follow them."""
+        return self.n_nodes * len(self.dof_names)
+
+    @property
+    def n_controller_states(self) -> int:
+        return self.n_dofs - self.n_node_dofs
 
     @property
     def n_dofs(self) -> int:
@@ -127,6 +157,7 @@ def assemble(
     disks=(),
     point_masses=(),
     connections=(),
+    magnetic_bearings=(),
     stations=None,
     six_dof=False,
     shear=True,
@@ -140,6 +171,8 @@ def assemble(
     shaft : ShaftElements
         The ``n`` shaft elements, drive end first.
     disks, point_masses, connections : sequences of Disk, PointMass, Connection
+    magnetic_bearings : sequence of MagneticBearing
+        Their controller states are appended as massless coordinates (:func:`fmus.rotor.magnetic_bearing.augment`).
     stations : dict, optional
         Station name -> node index.
     six_dof : bool, keyword-only
@@ -168,6 +201,25 @@ def assemble(
         axial_torsion=six_dof,
         stiffness_outer_d=shaft.stiffness_outer_d,
     )
+    tap = np.flatnonzero(shaft.tapered())
+    if tap.size:
+        from fmus.rotor.tapered import tapered_element_matrices  # noqa: PLC0415 - only for tapered shafts
+
+        def right(a, default):
+            return np.asarray(default if a is None else a, float)[tap]
+
+        Me[tap], Ge[tap], Ke[tap] = tapered_element_matrices(
+            shaft.length[tap],
+            np.asarray(shaft.outer_d, float)[tap],
+            right(shaft.outer_d_right, shaft.outer_d),
+            np.asarray(shaft.inner_d, float)[tap],
+            right(shaft.inner_d_right, shaft.inner_d),
+            *(np.broadcast_to(np.asarray(v, float), (n_el,))[tap] for v in (shaft.E, shaft.G, shaft.density,
+                                                                           shaft.poisson)),
+            shear=shear,
+            rotary_inertia=rotary_inertia,
+            axial_torsion=six_dof,
+        )
     n = n_nodes * nd
     idx = np.arange(n_el)[:, None] * nd + np.arange(2 * nd)[None, :]
     rows, cols = idx[:, :, None], idx[:, None, :]
@@ -218,7 +270,17 @@ def assemble(
             varying.append(con)
         else:
             _add_connection(K, C, model, con, con.stiffness[0], con.damping[0])
-    return RotorModel(node_z, names, M, G, K, C, tuple(varying), dict(stations or {}), name, M_rot)
+    if magnetic_bearings:
+        from fmus.rotor.magnetic_bearing import augment  # noqa: PLC0415 - only for rotors with AMBs
+
+        for amb in magnetic_bearings:
+            _check_node(amb.node, n_nodes, "magnetic bearing")
+            M, C, K = augment(M, C, K, model.dof(amb.node, "x"), model.dof(amb.node, "y"), amb)
+        N = M.shape[0]
+        G = np.pad(G, (0, N - n))  # controller states: no gyroscopic, no rotary inertia
+        M_rot = np.pad(M_rot, (0, N - n))
+    return RotorModel(node_z, names, M, G, K, C, tuple(varying), dict(stations or {}), name, M_rot,
+                      tuple(magnetic_bearings))
 
 
 def _check_node(node, n_nodes, what):

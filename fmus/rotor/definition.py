@@ -24,7 +24,17 @@ import numpy as np
 
 from fmus.errors import DefinitionError
 from fmus.rotor.assembly import RotorModel, ShaftElements, assemble
-from fmus.rotor.elements import RPM, Connection, Disk, PointMass, bearing, diagonal_connection
+from fmus.rotor.elements import (
+    EXTRAPOLATIONS,
+    INTERPOLATIONS,
+    RPM,
+    Connection,
+    Disk,
+    PointMass,
+    bearing,
+    diagonal_connection,
+)
+from fmus.rotor.magnetic_bearing import MagneticBearing
 from fmus.rotor.modal_import import ModalStateSpace
 from fmus.rotor.timoshenko import AXIAL_TORSION_DOFS, LATERAL_DOFS
 
@@ -74,6 +84,7 @@ class RotorDefinition:
     reduction: ReductionSpec | None
     description: str = ""
     metadata: dict = field(default_factory=dict)
+    magnetic_bearings: tuple[MagneticBearing, ...] = ()
 
     def model(self) -> RotorModel:
         return assemble(
@@ -81,6 +92,7 @@ class RotorDefinition:
             disks=self.disks,
             point_masses=self.point_masses,
             connections=self.connections,
+            magnetic_bearings=self.magnetic_bearings,
             stations=self.stations,
             six_dof=self.six_dof,
             shear=self.shear,
@@ -304,6 +316,68 @@ def _load_modal(root: _Table) -> ModalStateSpace:
     return ModalStateSpace(k, c, B, C, inputs, outputs, f2n, l2m, gyro, name, description, dict(metadata))
 
 
+def _diameter_pair(t: _Table, key: str, *, required: bool) -> tuple[float, float]:
+    """A section diameter as ``(left, right)`` in file units: a number (uniform) or ``[left, right]``."""
+    v = t.raw(key, None, required=required)
+    if v is None:
+        return 0.0, 0.0
+    if isinstance(v, list):
+        if len(v) != 2:
+            raise t.error(key, f"must be a number or [left, right] (two numbers), got {len(v)} values")
+        pair = tuple(t._num(f"{key}[{i}]", x) for i, x in enumerate(v))
+    else:
+        pair = (t._num(key, v),) * 2
+    for i, x in enumerate(pair):
+        name = f"{key}[{i}]" if isinstance(v, list) else key
+        if key == "outer_diameter" and x <= 0:
+            raise t.error(name, f"must be > 0, got {x:g}")
+        if x < 0:
+            raise t.error(name, f"must be >= 0, got {x:g}")
+    return pair
+
+
+def _magnetic_bearing(t: _Table, node: int, fu: float, lu: float) -> MagneticBearing:
+    """A ``[[magnetic_bearings]]`` table (docs/rotor.md): actuator gains and a PID or a transfer function."""
+    name = t.string("name", "")
+    k_i = t.number("current_gain", required=True, positive=True) * fu  # [N/A]
+    k_x = t.number("position_stiffness", required=True) * fu / lu  # [N/m]
+    if k_x > 0:
+        raise t.error("position_stiffness", f"must be <= 0 (the negative stiffness k_x of F = k_i i - k_x x), "
+                      f"got {k_x:g} N/m")
+    k_s = t.number("sensor_gain", 1.0, positive=True) / lu  # [V/m]
+    k_a = t.number("amplifier_gain", 1.0, positive=True)  # [A/V]
+    if t.has("pid") == t.has("controller"):
+        raise t.error("pid", "give exactly one of pid = {kp, ki, kd, tf} or controller = {numerator, "
+                      "denominator}")
+    if t.has("pid"):
+        p = t.table("pid")
+        gains = {k: p.number(k, 0.0) for k in ("kp", "ki", "kd")}
+        tf = p.number("tf", 0.0, nonneg=True)
+        p.finish()
+        if not any(gains.values()):
+            raise p.error("kp", "the PID has no gain (give kp, ki and/or kd)")
+        amb = MagneticBearing.pid(node, current_gain=k_i, position_stiffness=k_x, sensor_gain=k_s,
+                                  amplifier_gain=k_a, tf=tf, name=name, **gains)
+    else:
+        c = t.table("controller")
+        num = c.numbers("numerator", required=True)
+        den = c.numbers("denominator", required=True)
+        c.finish()
+        num, den = np.trim_zeros(num, "f"), np.trim_zeros(den, "f")
+        if den.size == 0:
+            raise c.error("denominator", "is zero")
+        if num.size == 0:
+            raise c.error("numerator", "is zero (no control: the magnet alone is unstable)")
+        if num.size > den.size:
+            raise c.error("numerator", f"improper transfer function: numerator degree {num.size - 1} > "
+                          f"denominator degree {den.size - 1} (add the roll-off poles of the real controller)")
+        if den.size > 21:
+            raise c.error("denominator", f"degree {den.size - 1}; at most 20")
+        amb = MagneticBearing(node, k_i, k_x, k_s, k_a, tuple(num.tolist()), tuple(den.tolist()), 0.0, name)
+    t.finish()
+    return amb
+
+
 def _unit(units, name, table, default):
     if units is None:
         return table[default]
@@ -361,20 +435,31 @@ def _load_fe(root: _Table) -> RotorDefinition:
         raise root.error("materials", "missing required field (at least one [[materials]] table)")
 
     cols = {k: [] for k in ("length", "outer_d", "inner_d", "E", "G", "density", "poisson", "stiff_d", "alpha",
-                            "beta")}
+                            "beta", "outer_d_r", "inner_d_r")}
     sections = root.array_of_tables("shaft")
     if not sections:
         raise root.error("shaft", "missing required field (at least one [[shaft]] section)")
     for t in sections:
         L = t.number("length", required=True, positive=True) * lu
-        do = t.number("outer_diameter", required=True, positive=True) * lu
-        di = t.number("inner_diameter", 0.0, nonneg=True) * lu
+        od_l, od_r = _diameter_pair(t, "outer_diameter", required=True)
+        id_l, id_r = _diameter_pair(t, "inner_diameter", required=False)
+        od_l, od_r, id_l, id_r = od_l * lu, od_r * lu, id_l * lu, id_r * lu
+        tapered = od_l != od_r or id_l != id_r
+        if tapered and t.has("stiffness_diameter"):
+            raise t.error("stiffness_diameter", "is not available on a tapered section (outer_diameter or "
+                          "inner_diameter given as [left, right]); split it into uniform sections")
+        do, di = od_l, id_l
         ks = t.number("stiffness_diameter", None, positive=True)
         ks = do if ks is None else ks * lu
-        for key, val in (("length", L), ("outer_diameter", do), ("stiffness_diameter", ks)):
+        for key, val in (("length", L), ("outer_diameter", max(od_l, od_r)), ("stiffness_diameter", ks)):
             if val > MAX_LENGTH:
                 raise t.error(key, f"{val:g} m is not a rotor dimension (at most {MAX_LENGTH:g} m)")
-        if di >= min(do, ks):
+        if tapered:
+            for end, o, i in (("left", od_l, id_l), ("right", od_r, id_r)):
+                if i >= o:
+                    raise t.error("inner_diameter", f"must be smaller than the outer diameter at the {end} end "
+                                  f"({i:g} >= {o:g} m)")
+        elif di >= min(do, ks):
             raise t.error("inner_diameter", f"must be smaller than the outer diameter ({di:g} >= {do:g} m)")
         matname = t.string("material", required=True)
         if matname not in materials:
@@ -385,8 +470,15 @@ def _load_fe(root: _Table) -> RotorDefinition:
         beta = t.number("damping_beta", 0.0, nonneg=True)  # [s]
         t.finish()
         E, Gm, rho, nu = materials[matname]
-        for k, v in zip(cols, (L / ne, do, di, E, Gm, rho, nu, ks, alpha, beta), strict=True):
+        for k, v in zip(cols, (L / ne, do, di, E, Gm, rho, nu, ks, alpha, beta, do, di), strict=True):
             cols[k].extend([v] * ne)
+        if tapered:
+            # the section's elements share the linear variation: element e spans xi = e/ne .. (e+1)/ne
+            xi = np.arange(ne + 1) / ne
+            od, idm = od_l + (od_r - od_l) * xi, id_l + (id_r - id_l) * xi
+            for k, v in (("outer_d", od[:-1]), ("outer_d_r", od[1:]), ("inner_d", idm[:-1]),
+                         ("inner_d_r", idm[1:]), ("stiff_d", od[:-1])):
+                cols[k][-ne:] = v.tolist()
     if len(cols["length"]) > MAX_ELEMENTS:
         raise root.error("shaft", f"{len(cols['length'])} elements in total; at most {MAX_ELEMENTS} (dense "
                          "matrices: memory grows with the square)")
@@ -402,6 +494,8 @@ def _load_fe(root: _Table) -> RotorDefinition:
         arr["stiff_d"],
         arr["alpha"] if arr["alpha"].any() else None,
         arr["beta"] if arr["beta"].any() else None,
+        *((arr["outer_d_r"], arr["inner_d_r"]) if (arr["outer_d_r"] != arr["outer_d"]).any()
+          or (arr["inner_d_r"] != arr["inner_d"]).any() else (None, None)),
     )
     node_z = np.concatenate([[0.0], np.cumsum(shaft.length)])
     n_nodes = node_z.size
@@ -481,8 +575,15 @@ def _load_fe(root: _Table) -> RotorDefinition:
                 raise t.error(key, f"has {v.size} values; speeds_rpm must list as many speeds")
         if sp is not None and (np.diff(sp) <= 0).any():
             raise t.error("speeds_rpm", "must be strictly increasing")
+        interp = t.string("interpolation", "linear", choices=INTERPOLATIONS)
+        extrap = t.string("extrapolation", "clamp", choices=EXTRAPOLATIONS)
+        if sp is None:
+            for key in ("interpolation", "extrapolation"):
+                if t.has(key):
+                    raise t.error(key, "applies to a speed table only (give speeds_rpm)")
         cons.append(
-            bearing(n, node2=n2, speeds=None if sp is None else sp * RPM, name=t.string("name", ""), **coef)
+            bearing(n, node2=n2, speeds=None if sp is None else sp * RPM, name=t.string("name", ""),
+                    interpolation=interp, extrapolation=extrap, source=(file, t.where), **coef)
         )
         t.finish()
 
@@ -500,6 +601,8 @@ def _load_fe(root: _Table) -> RotorDefinition:
             out[d] = sub.number(d, nonneg=True) * scale
         sub.finish()
         return out
+
+    ambs = [_magnetic_bearing(t, node_of(t), fu, lu) for t in root.array_of_tables("magnetic_bearings")]
 
     for t in root.array_of_tables("supports"):
         n = node_of(t)
@@ -574,4 +677,5 @@ def _load_fe(root: _Table) -> RotorDefinition:
         red,
         description,
         dict(metadata),
+        tuple(ambs),
     )

@@ -40,7 +40,7 @@ from scipy import sparse
 from scipy.sparse.linalg import splu
 
 from fmus.rotor.assembly import RotorModel
-from fmus.rotor.modal import first_order_eig, ritz_basis
+from fmus.rotor.modal import OVERDAMPED_ZETA, first_order_eig, ritz_basis
 
 DEFAULT_TOL = 1e-5
 
@@ -73,8 +73,6 @@ class LowModes:
     method: str
     n_basis: int
 
-
-OVERDAMPED_ZETA = 0.999
 
 
 def wanted_indices(lam, n_wanted: int) -> np.ndarray:
@@ -122,7 +120,8 @@ class LowModeSolver:
         n = model.n_dofs
         self.max_basis = int(max_basis) if max_basis is not None else n // 2
         nb = min(n_basis or max(60, 4 * self.n_wanted), n)
-        self.full_only = 2 * nb >= n or self.max_basis <= 0
+        # magnetic-bearing controller states are massless coordinates: no undamped basis of (K, M)
+        self.full_only = 2 * nb >= n or self.max_basis <= 0 or model.n_controller_states > 0
         self._extra = None
         if self.full_only:
             return

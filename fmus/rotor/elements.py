@@ -6,9 +6,15 @@ in 6-DOF models, ``z, theta_z``). SI units throughout.
 
 A :class:`Connection` is the one general linear element: stiffness and damping matrices over a list of DOF
 names of one node, to ground (``node2 is None``) or to a second node (relative motion), optionally
-tabulated against spin speed and linearly interpolated (clamped at the table ends). Bearings with the full
-2x2 cross-coupled coefficients, Briend-style couplings (one stiffness per DOF) and the added angular
-stiffness at disk seats are all connections.
+tabulated against spin speed. Bearings with the full 2x2 cross-coupled coefficients, Briend-style
+couplings (one stiffness per DOF) and the added angular stiffness at disk seats are all connections.
+
+Speed tables are interpolated per coefficient, ``interpolation`` = "linear" (default; piecewise linear
+between the table points) or "cubic" (:class:`scipy.interpolate.CubicSpline`, not-a-knot end conditions:
+exact for coefficients that are cubic polynomials of the speed, a straight line through two points, a
+parabola through three). Outside the table, ``extrapolation`` = "clamp" (default: the end values),
+"extrapolate" (the end segment's line, or the end polynomial of the spline) or "error" (a
+:class:`~fmus.errors.DefinitionError` naming the element).
 """
 
 from __future__ import annotations
@@ -16,8 +22,13 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.interpolate import CubicSpline
+
+from fmus.errors import DefinitionError
 
 RPM = 2 * np.pi / 60  # rad/s per rpm
+INTERPOLATIONS = ("linear", "cubic")
+EXTRAPOLATIONS = ("clamp", "extrapolate", "error")
 
 
 @dataclass(frozen=True)
@@ -68,6 +79,12 @@ class Connection:
         Second node; the element then acts on the relative DOF ``q(node) - q(node2)``.
     kind, name : str
         Informational ("bearing", "coupling", "rotational_spring", "support").
+    interpolation : str
+        "linear" or "cubic" between the table speeds (module docstring).
+    extrapolation : str
+        "clamp", "extrapolate" or "error" outside the table.
+    source : tuple of (str or None, str or None)
+        File and dotted field the element came from, for the "error" extrapolation's message.
     """
 
     node: int
@@ -78,12 +95,37 @@ class Connection:
     node2: int | None = None
     kind: str = "support"
     name: str = ""
+    interpolation: str = "linear"
+    extrapolation: str = "clamp"
+    source: tuple = (None, None)
+
+    def __post_init__(self):
+        if self.interpolation not in INTERPOLATIONS:
+            raise ValueError(f"interpolation must be one of {INTERPOLATIONS}, got {self.interpolation!r}")
+        if self.extrapolation not in EXTRAPOLATIONS:
+            raise ValueError(f"extrapolation must be one of {EXTRAPOLATIONS}, got {self.extrapolation!r}")
 
     def coefficients(self, speed: float) -> tuple[np.ndarray, np.ndarray]:
-        """Stiffness and damping (k, k) at spin speed ``speed`` [rad/s], linearly interpolated."""
+        """Stiffness and damping (k, k) at spin speed ``speed`` [rad/s], interpolated in the speed table."""
         if self.stiffness.shape[0] == 1:
             return self.stiffness[0], self.damping[0]
-        s = np.clip(speed, self.speeds[0], self.speeds[-1])
+        lo, hi = self.speeds[0], self.speeds[-1]
+        s = float(speed)
+        if not lo <= s <= hi:
+            if self.extrapolation == "error":
+                raise DefinitionError(
+                    self.source[0], self.source[1],
+                    f"speed {s / RPM:g} rpm is outside the speed table {lo / RPM:g}..{hi / RPM:g} rpm "
+                    "(extrapolation = 'error')",
+                )
+            if self.extrapolation == "clamp":
+                s = min(max(s, lo), hi)
+        if self.interpolation == "cubic":
+            # not-a-knot spline of each coefficient; beyond the table its end polynomials (extrapolate)
+            k = CubicSpline(self.speeds, self.stiffness, axis=0, extrapolate=True)(s)
+            c = CubicSpline(self.speeds, self.damping, axis=0, extrapolate=True)(s)
+            return k, c
+        # linear; outside the table (extrapolate) the end segment's line, w outside [0, 1]
         j = int(np.clip(np.searchsorted(self.speeds, s) - 1, 0, len(self.speeds) - 2))
         w = (s - self.speeds[j]) / (self.speeds[j + 1] - self.speeds[j])
         return (
@@ -91,17 +133,37 @@ class Connection:
             (1 - w) * self.damping[j] + w * self.damping[j + 1],
         )
 
+    def table_summary(self) -> dict:
+        """How the speed table is read: element, speed range [rpm], interpolation, extrapolation."""
+        lo, hi = self.speed_range or (0.0, 0.0)
+        return {
+            "element": self.source[1] or f"{self.kind} on node {self.node}",
+            "name": self.name,
+            "node": self.node,
+            "speed_range_rpm": [lo / RPM, hi / RPM],
+            "n_speeds": int(self.speeds.size),
+            "interpolation": self.interpolation,
+            "extrapolation": self.extrapolation,
+        }
+
+    @property
+    def speed_range(self) -> tuple[float, float] | None:
+        """``(lowest, highest)`` table speed [rad/s], None for constant coefficients."""
+        return (float(self.speeds[0]), float(self.speeds[-1])) if self.speed_dependent else None
+
     @property
     def speed_dependent(self) -> bool:
         return self.stiffness.shape[0] > 1
 
 
 def bearing(
-    node, *, kxx, kyy, kxy=0.0, kyx=0.0, cxx=0.0, cyy=0.0, cxy=0.0, cyx=0.0, speeds=None, node2=None, name=""
+    node, *, kxx, kyy, kxy=0.0, kyx=0.0, cxx=0.0, cyy=0.0, cxy=0.0, cyx=0.0, speeds=None, node2=None, name="",
+    interpolation="linear", extrapolation="clamp", source=(None, None),
 ):
     """Lateral bearing/support with the full 2x2 stiffness [N/m] and damping [N s/m] matrices.
 
-    Each coefficient is a scalar or an array over ``speeds`` [rad/s] (same length for all arrays).
+    Each coefficient is a scalar or an array over ``speeds`` [rad/s] (same length for all arrays);
+    ``interpolation`` and ``extrapolation`` as in :class:`Connection`.
     """
     vals = [np.atleast_1d(np.asarray(v, float)) for v in (kxx, kxy, kyx, kyy, cxx, cxy, cyx, cyy)]
     s = max(v.size for v in vals)
@@ -109,7 +171,7 @@ def bearing(
     K = np.stack([np.stack([vals[0], vals[1]], -1), np.stack([vals[2], vals[3]], -1)], -2)
     C = np.stack([np.stack([vals[4], vals[5]], -1), np.stack([vals[6], vals[7]], -1)], -2)
     sp = np.zeros(1) if speeds is None else np.asarray(speeds, float)
-    return Connection(node, ("x", "y"), K, C, sp, node2, "bearing", name)
+    return Connection(node, ("x", "y"), K, C, sp, node2, "bearing", name, interpolation, extrapolation, source)
 
 
 def diagonal_connection(

@@ -8,7 +8,9 @@ An eigenvalue ``lambda = -zeta w_n + i w_d`` gives frequency ``w_d / (2 pi)`` [H
 ``zeta = -Re(lambda) / |lambda|``. One mode per eigenvalue with ``Im(lambda) > 0``; the complex conjugates
 are dropped. Eigenvalues with ``|lambda|`` below ``1e-7 max|lambda|`` (or 1e-6 rad/s) count as rigid-body
 and are reported in ``n_rigid`` (a rigid-body mode is a double zero eigenvalue). Other real eigenvalues
-(over-damped) are kept in ``real_eigenvalues``.
+(over-damped) are kept in ``real_eigenvalues``; complex pairs with a damping ratio above
+:data:`OVERDAMPED_ZETA` = 0.999 (about to split into two real ones, no oscillation) are not modes either:
+they are kept apart in ``overdamped`` (as the Campbell diagram excludes them).
 
 Whirl: with the displacement eigenvector components ``X``, ``Y`` at every node (or output station),
 ``h = 2 sum Im(X conj(Y)) / sum(|X|^2 + |Y|^2)`` is +1 for circular forward whirl (the orbit turns like
@@ -17,7 +19,7 @@ the spin, from ``x`` to ``y``), -1 for circular backward whirl; |h| <= 1e-3 give
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 import scipy.linalg as sla
@@ -27,6 +29,7 @@ from fmus.rotor.assembly import RotorModel
 from fmus.rotor.linear import LinearRotorModel
 
 WHIRL_TOL = 1e-3
+OVERDAMPED_ZETA = 0.999  # a pair above this is numerically a pair of real eigenvalues about to split
 MODE_KINDS = ("lateral", "axial", "torsion")
 
 
@@ -55,6 +58,9 @@ class ModalResult:
         Non-zero real (over-damped) eigenvalues [1/s].
     shapes : (n_dofs, m) complex ndarray or None
         Displacement part of the eigenvectors (FE DOFs or model states).
+    overdamped : ndarray
+        Eigenvalues (``Im > 0`` member) of the complex pairs with damping ratio > :data:`OVERDAMPED_ZETA`
+        [rad/s], ascending in ``|lambda|``; not counted as modes.
     """
 
     speed: float
@@ -67,6 +73,7 @@ class ModalResult:
     n_rigid: int
     real_eigenvalues: np.ndarray
     shapes: np.ndarray | None = None
+    overdamped: np.ndarray = field(default_factory=lambda: np.zeros(0, complex))
 
     def to_dict(self) -> dict:
         return {
@@ -90,6 +97,12 @@ class ModalResult:
                 )
             ],
             "n_rigid_body_modes": self.n_rigid,
+            "overdamped_pairs": [
+                {"eigenvalue_real": float(e.real), "eigenvalue_imag": float(e.imag),
+                 "damping_ratio": float(-e.real / abs(e))}
+                for e in self.overdamped
+            ],
+            "overdamped_rule": f"complex pairs with damping ratio > {OVERDAMPED_ZETA} are not modes",
         }
 
 
@@ -131,7 +144,9 @@ def classify(lam, *, whirl_index=None, shapes=None, shares=None):
     scale = max(np.abs(lam).max(initial=0.0), 1.0)
     tol = max(1e-7 * scale, 1e-6)
     zero = np.abs(lam) < tol
-    osc = (lam.imag > tol) & ~zero
+    upper = (lam.imag > tol) & ~zero
+    over = upper & (-lam.real > OVERDAMPED_ZETA * np.abs(lam))
+    osc = upper & ~over
     real = ~zero & (np.abs(lam.imag) <= tol)
     order = np.argsort(lam[osc].imag)
     ev = lam[osc][order]
@@ -154,6 +169,7 @@ def classify(lam, *, whirl_index=None, shapes=None, shares=None):
         n_rigid=int(zero.sum() // 2),
         real_eigenvalues=np.sort(lam[real].real),
         shapes=None if shapes is None else shapes[:, osc][:, order],
+        overdamped=lam[over][np.argsort(np.abs(lam[over]))],
     )
 
 

@@ -108,6 +108,7 @@ def modal_reduction(
     planar : bool, keyword-only
         Only the ``x`` channels (the modes still include both planes unless decoupled).
     """
+    _refuse_magnetic_bearings(model)
     M, C, G, K = model.matrices(speed)
     n_modes = min(n_modes, M.shape[0])
     _, phi = sla.eigh(0.5 * (K + K.T), M, subset_by_index=[0, n_modes - 1])
@@ -131,6 +132,7 @@ def guyan_reduction(
     model: RotorModel, inputs, outputs, *, speed: float = 0.0, planar: bool = False
 ) -> LinearRotorModel:
     """Guyan condensation onto the lateral DOFs of the input and output stations."""
+    _refuse_magnetic_bearings(model)
     M, C, G, K = model.matrices(speed)
     nodes = sorted({model.station_node(s) for s in (*inputs, *outputs)})
     master = np.array([model.dof(n, d) for n in nodes for d in ("x", "y", "theta_x", "theta_y")])
@@ -157,3 +159,11 @@ def guyan_reduction(
         {"method": "guyan"},
         base=(*_base_terms(model, T, planar), T),
     )
+
+
+def _refuse_magnetic_bearings(model: RotorModel):
+    # a [[magnetic_bearings]] element is for modes/Campbell; in co-simulation the controller and amplifier
+    # FMUs are the bearing, so the rotor FMU must not contain it a second time
+    if getattr(model, "magnetic_bearings", ()):
+        raise ValueError("a rotor with [[magnetic_bearings]] is not reduced to an FMU model (the controller and "
+                         "amplifier FMUs are the bearing in co-simulation); remove them for the FMU")

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from fmus.errors import DefinitionError
-from fmus.rotor import campbell
+from fmus.rotor import campbell, load_rotor
 
 
 def _speeds(text: str) -> np.ndarray:
@@ -37,14 +37,21 @@ def run(args) -> dict:
     rpm = _speeds(args.speeds_rpm)
     if args.n_modes <= 0:
         raise DefinitionError(None, "--n-modes", f"must be >= 1, got {args.n_modes}")
-    res = campbell(args.rotor, rpm * 2 * np.pi / 60, n_modes=args.n_modes)
+    from fmus.rotor.analysis_notes import OVERDAMPED_RULE, analysis_notes
+
+    definition = load_rotor(args.rotor)
+    res = campbell(definition, rpm * 2 * np.pi / 60, n_modes=args.n_modes)
     out = res.to_dict()
     out["rotor"] = args.rotor
+    notes, note_lines = analysis_notes(definition)
+    out.update(notes)
+    out["overdamped_rule"] = f"{OVERDAMPED_RULE}: never tracked"
     if args.plot:
         from fmus.rotor.plot import plot_campbell
 
         plot_campbell(res, args.plot, title=args.rotor)
         out["plot"] = args.plot
     crit = ", ".join(f"{c:.0f}" for c in res.critical_speeds_rpm) or "none in range"
-    out["summary"] = f"{args.rotor}: forward critical speeds [rpm]: {crit}"
+    out["summary"] = "\n".join([f"{args.rotor}: forward critical speeds [rpm]: {crit}", *note_lines,
+                                f"  ({OVERDAMPED_RULE}: never tracked)"])
     return out

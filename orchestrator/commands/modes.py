@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 
-from fmus.rotor import modes
+from fmus.rotor import load_rotor, modes
 
 
 def register(sub):
@@ -28,12 +28,21 @@ def run(args) -> dict:
         raise DefinitionError(None, "--speed-rpm", f"must be a finite speed, got {args.speed_rpm}")
     if args.n_modes is not None and args.n_modes <= 0:
         raise DefinitionError(None, "--n-modes", f"must be >= 1, got {args.n_modes}")
-    res = modes(args.rotor, args.speed_rpm * 2 * math.pi / 60, n_modes=args.n_modes)
+    from fmus.rotor.analysis_notes import OVERDAMPED_RULE, analysis_notes
+
+    definition = load_rotor(args.rotor)
+    res = modes(definition, args.speed_rpm * 2 * math.pi / 60, n_modes=args.n_modes)
     out = res.to_dict()
     out["rotor"] = args.rotor
-    lines = [f"{args.rotor} at {args.speed_rpm:g} rpm: {res.n_rigid} rigid-body mode(s)"]
+    notes, note_lines = analysis_notes(definition)
+    out.update(notes)
+    lines = [f"{args.rotor} at {args.speed_rpm:g} rpm: {res.n_rigid} rigid-body mode(s)", *note_lines]
     lines += [
         f"  {m['frequency_hz']:10.3f} Hz  zeta {m['damping_ratio']:8.4f}  {m['whirl']}" for m in out["modes"]
     ]
+    over = out["overdamped_pairs"]
+    lines.append(f"  {len(over)} overdamped pair(s) not listed ({OVERDAMPED_RULE})"
+                 + "".join(f"\n    {o['eigenvalue_real']:.6g} +/- {o['eigenvalue_imag']:.6g}i rad/s, zeta "
+                           f"{o['damping_ratio']:.5f}" for o in over))
     out["summary"] = "\n".join(lines)
     return out
