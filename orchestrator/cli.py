@@ -85,8 +85,28 @@ def _print_human(result: dict) -> None:
         print(f"{key}: {value}")
 
 
+#: Exit status when the reader of stdout went away (``rotorcosim ... | head``): 128 + SIGPIPE, what a shell
+#: reports for a tool that SIGPIPE ended, so ``set -o pipefail`` scripts see the same as with other tools.
+EXIT_BROKEN_PIPE = 141
+
+
 def main(argv: list[str] | None = None) -> int:
-    """Run the CLI; return the exit code (0 success, 2 bad input, 1 unexpected failure)."""
+    """Run the CLI; return the exit code (0 success, 2 bad input, 1 unexpected failure, 141 stdout closed
+    by its reader)."""
+    try:
+        code = _main(argv)
+        sys.stdout.flush()  # inside the guard: a closed pipe shows here, not in the interpreter's exit
+        return code
+    except BrokenPipeError:
+        # The standard recipe: point stdout at /dev/null so the interpreter's final flush stays quiet.
+        import os
+
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        return EXIT_BROKEN_PIPE
+
+
+def _main(argv: list[str] | None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     if not getattr(args, "func", None):
@@ -102,6 +122,8 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print(f"rotorcosim {args.command}: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:
+        raise  # the reader of stdout went away: quiet exit (main)
     except Exception as exc:  # noqa: BLE001 - last resort: one line, never a bare traceback
         if args.debug:
             traceback.print_exc()

@@ -62,6 +62,9 @@ class Variable:
     initial: str | None
     unit: str | None
     start: object = None
+    #: Enumeration items ``((name, value), ...)`` of its declared type; None for other types. FMI 2.0 moves an
+    #: enumeration as an Integer (``type`` is "Integer"); an item name given as a parameter value is looked up here.
+    items: tuple | None = None
 
 
 @dataclass(frozen=True)
@@ -150,6 +153,7 @@ def read_description(path: str | Path, *, component: str) -> FmuDescription:
             v.initial,
             getattr(v, "unit", None) or None,
             v.start,
+            _items(v),
         )
     inputs = frozenset(n for n, v in variables.items() if v.causality == "input")
     feedthrough = {n: inputs for n, v in variables.items() if v.causality == "output"}
@@ -173,6 +177,22 @@ def read_description(path: str | Path, *, component: str) -> FmuDescription:
         only_one_per_process=bool(getattr(cs, "canBeInstantiatedOnlyOncePerProcess", False)),
         generation_tool=md.generationTool or "",
     )
+
+
+def _items(variable) -> tuple | None:
+    """``((item name, value), ...)`` of an Enumeration variable's declared type (FMPy), else None."""
+    if variable.type != "Enumeration" or variable.declaredType is None:
+        return None
+    return tuple((item.name, int(item.value)) for item in variable.declaredType.items)
+
+
+def _enumeration_value(var: Variable, value, where: str) -> int:
+    """The value of the enumeration item named ``value`` of ``var``; WiringError listing the items."""
+    lookup = dict(var.items)
+    if value not in lookup:
+        raise WiringError(f"{where}: {value!r} is not an item of the variable's enumeration "
+                          f"({', '.join(f'{k}={v}' for k, v in var.items)})")
+    return lookup[value]
 
 
 def _check_binary(unzip: Path, path: Path, model_identifier: str, component: str) -> None:
@@ -259,6 +279,14 @@ def start_values(description: FmuDescription, name: str, parameters) -> list[tup
                 f"{where}: variable has causality={var.causality}, "
                 f"variability={var.variability}; it cannot be given a start value"
             )
+        if pv.type == "Enumeration" or (pv.type is None and var.items is not None and isinstance(pv.value, str)
+                                        and pv.value.strip() in dict(var.items)):
+            # An item name (ssv:Enumeration, or --param comp.mode=NAME): its value from the FMU's type.
+            if var.items is None:
+                raise WiringError(f"{where}: an Enumeration value ({pv.value!r}) for a variable of type "
+                                  f"{var.type} that declares no enumeration type")
+            starts.append((var, _enumeration_value(var, str(pv.value).strip(), where)))
+            continue
         if pv.type is not None and pv.type != var.type:
             raise WiringError(
                 f"{where}: value type {pv.type} does not match the FMU variable type {var.type}"

@@ -161,6 +161,7 @@ def simulate_isolated(
     result_file=None,
     step_timeout: float = DEFAULT_STEP_TIMEOUT,
     handle_signals: bool = False,
+    progress: bool = False,
 ) -> CoSimResult:
     """:func:`orchestrator.master.simulate` in a watched child process.
 
@@ -179,6 +180,9 @@ def simulate_isolated(
         child is killed [s].
     handle_signals : bool, optional
         End cleanly on SIGINT/SIGTERM (command-line use).
+    progress : bool, optional
+        Show a tqdm progress bar (on this process's stderr), driven by the child's breadcrumb: the child
+        reports each finished row in shared memory, so the bar costs it nothing.
 
     Returns
     -------
@@ -231,6 +235,17 @@ def simulate_isolated(
     flushed = 0
     message = None
     failure: RotorcosimError | None = None
+    bar = None
+
+    def show_progress(rows: int) -> None:
+        # The bar starts with the child's first row, so the child's start-up does not count as slow stepping.
+        nonlocal bar
+        if bar is None:
+            from tqdm import tqdm
+
+            bar = tqdm(total=n_steps, unit="step", mininterval=0.5)
+        if rows - 1 > bar.n:
+            bar.update(rows - 1 - bar.n)  # the rows after row 0 are finished steps
 
     def ready() -> int:
         return int(crumb[0]) + 1
@@ -271,6 +286,8 @@ def simulate_isolated(
                         "process was killed"
                     )
                     break
+                if progress and ready() > 0:
+                    show_progress(ready())
                 if now >= next_flush:
                     flush(ready())
                     guard.check()
@@ -281,6 +298,10 @@ def simulate_isolated(
             if proc.is_alive() and message is None:
                 proc.kill()
             proc.join(5.0)
+            if progress and message is not None and message[0] == "done":
+                show_progress(message[1]["rows"])
+            if bar is not None:
+                bar.close()
     if failure is None and message is None:
         code = proc.exitcode
         how = (f"died from {signal.Signals(-code).name}" if code is not None and code < 0

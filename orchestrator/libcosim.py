@@ -11,7 +11,9 @@ libcosim's SSP loader understands a subset of SSP 1.0, so :func:`export_flat` wr
 * every component-to-component connection is kept, its linear transformation and the unit conversion
   folded into one ``ssc:LinearTransformation`` (connectors are written without units);
 * the resolved parameter values (all bindings, parameter set, overrides) are written inline per component;
-* step multiples are refused (no libcosim equivalent is written).
+* step multiples are refused (no libcosim equivalent is written);
+* FMI Enumeration variables are refused when the export would set or connect them: libcosim (FMI Library)
+  ignores them with a warning, so their values would be lost without a word.
 
 libcosim takes times as integer nanoseconds: the macro step must be a whole number of ns. Its fixed-step
 algorithm couples like our ``jacobi`` scheme. It exposes no values before its first step, so the result
@@ -150,6 +152,14 @@ def export_flat(system: System, out_dir: str | Path, *, system_inputs=None) -> P
             for v in sorted(used)
         )
         values = start_values(desc, comp.name, s.parameters[comp.name]) + held.get(comp.name, [])
+        enums = sorted({var.name for var, _ in values if var.items is not None}
+                       | {v for v in used if desc.variables[v].items is not None})
+        if enums:
+            raise WiringError(
+                f"{s.file}: component {comp.name!r}: {', '.join(map(repr, enums))} "
+                f"{'is an FMI Enumeration' if len(enums) == 1 else 'are FMI Enumerations'}, which libcosim "
+                "ignores (it would drop the value set or connected here): the libcosim export cannot carry it"
+            )
         params = "".join(
             f"<ssv:Parameter name={quoteattr(var.name)}>{_value_xml(var.type, value)}</ssv:Parameter>"
             for var, value in values

@@ -14,8 +14,11 @@ The supported subset is one flat system of FMU components:
   macro step.
 
 Nested ``ssd:System`` elements are flattened (:mod:`orchestrator.ssp_nested`: components ``sub.comp``);
-``ssd:ParameterMapping`` (``.ssm``) renames and transforms bound parameters (:mod:`orchestrator.ssp_mapping`).
-Anything else that changes the meaning of the system (signal dictionaries, mapping transformations,
+``ssd:ParameterMapping`` (``.ssm``) renames and transforms bound parameters (:mod:`orchestrator.ssp_mapping`:
+linear transformations and Boolean/Integer/Enumeration mapping tables); parameter values may be
+``ssv:Real|Integer|Boolean|String|Enumeration`` (an enumeration by item name, resolved against the FMU's type).
+The same tables on a connection from a parameter connector are applied at load time. Anything else that
+changes the meaning of the system (signal dictionaries, mapping tables on signal connections,
 model-exchange components) is refused with an :class:`SspError` naming
 the file and line, never silently ignored. Documents are validated against the XSD schemas of the version they
 declare (``version="1.0"``: those shipped with FMPy; ``"2.0"``: those shipped with pyssp-standard; the same
@@ -115,6 +118,10 @@ class Connection:
     offset: float = 0.0
     suppress_unit_conversion: bool = False
     line: int | None = None
+    #: A Boolean/Integer/Enumeration mapping table (ssc:*MappingTransformation): its value type and
+    #: ((source, target), ...); applied at load time on connections from parameter connectors only.
+    table_type: str | None = None
+    table: tuple = ()
 
     @property
     def start(self) -> str:
@@ -352,7 +359,10 @@ def _units(path: Path, root) -> dict[str, UnitDefinition]:
 
 
 def _connection(path: Path, el) -> Connection:
+    from orchestrator.ssp_mapping import TABLES, read_table
+
     factor, offset = 1.0, 0.0
+    table_type, table = None, ()
     for child in el:
         if not isinstance(child.tag, str):
             continue
@@ -360,13 +370,12 @@ def _connection(path: Path, el) -> Connection:
         if local == "LinearTransformation":
             factor = _float(path, child, "factor", 1.0)
             offset = _float(path, child, "offset", 0.0)
+        elif local in TABLES:  # kept for connections from parameter connectors (checked in _read)
+            table_type, table = read_table(child, path, _q)
         elif local.endswith("Transformation"):
             start = _dotted(el.get("startElement"), el.get("startConnector"))
             end = _dotted(el.get("endElement"), el.get("endConnector"))
-            raise SspError(
-                f"{_where(path, child)}: connection {start} -> {end}: ssc:{local} is not "
-                "supported (only ssc:LinearTransformation)"
-            )
+            raise SspError(f"{_where(path, child)}: connection {start} -> {end}: ssc:{local} is not supported")
     return Connection(
         el.get("startElement"),
         el.get("startConnector"),
@@ -376,6 +385,8 @@ def _connection(path: Path, el) -> Connection:
         offset,
         el.get("suppressUnitConversion", "false") == "true",
         el.sourceline,
+        table_type,
+        table,
     )
 
 
@@ -433,6 +444,11 @@ def _parameter_set(path: Path, pset) -> tuple[str, list[ParameterValue]]:
             value = typed.get("value") in ("true", "1")
         elif local == "String":
             value = typed.get("value")
+        elif local == "Enumeration":
+            # The item name; the FMU's TypeDefinitions give its value (orchestrator.fmu.start_values).
+            value = typed.get("value")
+            if value is None:
+                raise SspError(f"{where}: parameter {p.get('name')!r}: array values (ssv:Value) are not supported")
         else:
             raise SspError(f"{where}: parameter {p.get('name')!r}: value type ssv:{local} is not supported")
         values.append(ParameterValue(p.get("name"), value, local, typed.get("unit"), where))
@@ -471,14 +487,9 @@ def _bindings(path: Path, element) -> list[tuple[str, list[ParameterValue]]]:
         stripped = []
         for v in values:
             m = mapping.get(v.name)
-            if m is not None:  # renamed (and for Real values transformed) by the parameter mapping
-                value = v.value
-                if (m.factor, m.offset) != (1.0, 0.0):
-                    if v.type != "Real":
-                        raise SspError(f"{where}: mapping of {v.name!r}: a LinearTransformation needs a Real "
-                                       f"value, not {v.type}")
-                    value = m.factor * value + m.offset
-                unit = v.unit if (m.factor, m.offset) == (1.0, 0.0) else None  # transformed: the target's unit
+            if m is not None:  # renamed (and perhaps transformed) by the parameter mapping
+                value = m.apply(v.value, v.type, where)
+                unit = None if m.transforms and v.type == "Real" else v.unit  # transformed: the target's unit
                 stripped.append(ParameterValue(m.target, value, v.type, unit, f"{v.origin} mapped to {m.target}"))
             elif v.name.startswith(prefix):
                 stripped.append(ParameterValue(v.name[len(prefix) :], v.value, v.type, v.unit, v.origin))
@@ -511,6 +522,8 @@ def _apply_system_parameters(ssd, connections, system_connectors, sys_params, sy
     parameter connector carries its LinearTransformation (Real values); one that ends anywhere but at a
     component parameter, or a parameter connector connected but never bound, is refused with the line.
     """
+    from orchestrator.ssp_mapping import apply_table
+
     kept = []
     for c in connections:
         if c.start_element is not None or c.start_connector not in sys_params:
@@ -529,13 +542,16 @@ def _apply_system_parameters(ssd, connections, system_connectors, sys_params, sy
             raise SspError(f"{where}: system parameter {c.start_connector!r} has no value (bind it at system "
                            "level, in a parameter set or with --param)")
         value = v.value
-        if (c.factor, c.offset) != (1.0, 0.0):
+        if c.table_type is not None:
+            value = apply_table(c.table_type, c.table, value, v.type, f"{where} (value from {v.origin})")
+        elif (c.factor, c.offset) != (1.0, 0.0):
             try:
                 value = c.factor * float(value) + c.offset
             except (TypeError, ValueError):
                 raise SspError(f"{where}: a LinearTransformation needs a Real value, not {value!r}") from None
         params[c.end_element][c.end_connector] = ParameterValue(
-            c.end_connector, value, v.type, v.unit if (c.factor, c.offset) == (1.0, 0.0) else None,
+            c.end_connector, value, c.table_type or v.type,
+            v.unit if (c.factor, c.offset) == (1.0, 0.0) else None,
             f"{v.origin} via system parameter {c.start_connector}")
     return tuple(kept), tuple(x for x in system_connectors if x.kind != "parameter")
 
@@ -613,7 +629,7 @@ def _read(ssd: Path, workdir, parameter_set, overrides) -> SystemStructure:
     from orchestrator.ssp_nested import flatten
 
     # Nested systems: components named "sub.comp", chains through subsystem connectors collapsed.
-    flat_components, connections, scopes = flatten(ssd, system, _q, _connection, _connectors)
+    flat_components, connections, scopes, nested_params = flatten(ssd, system, _q, _connection, _connectors)
     components = []
     for full_name, el in flat_components:
         where = _where(ssd, el)
@@ -652,23 +668,33 @@ def _read(ssd: Path, workdir, parameter_set, overrides) -> SystemStructure:
         for _, values in _bindings(ssd, el):
             for v in values:
                 params[full_name][v.name] = v
+    # System connectors of kind parameter (and the undriven ones of subsystems, "sub.K"): bound by name,
+    # then handed to the component parameters they are connected to (below); they are not signals of the run.
+    system_connectors = _connectors(ssd, system)
+    sys_params = {c.name: c for c in system_connectors if c.kind == "parameter"}
+    sys_params |= {name: c for name, c in nested_params.items() if c is not None}
+    sys_values: dict[str, ParameterValue] = {}
+
+    def refuse_driven(v: ParameterValue, name: str) -> None:
+        if name in nested_params and nested_params[name] is None:
+            raise SspError(f"{v.origin}: parameter {name!r}: the subsystem's parameter connector is driven by a "
+                           "connection from its parent, which sets it: bind the parent's connector instead")
     for prefix, sub in scopes:  # nested systems, innermost first; their names are relative to them
         for _, values in _bindings(ssd, sub):
             for v in values:
+                if prefix + v.name in sys_params:
+                    sys_values[prefix + v.name] = ParameterValue(prefix + v.name, v.value, v.type, v.unit, v.origin)
+                    continue
+                refuse_driven(v, prefix + v.name)
                 comp, var = _split_dotted(prefix + v.name, by_name, v.origin)
                 params[comp][var] = ParameterValue(var, v.value, v.type, v.unit, v.origin)
-
-    # System connectors of kind parameter: bound by name at system level, then handed to the component
-    # parameters they are connected to (below); they are not signals of the run.
-    system_connectors = _connectors(ssd, system)
-    sys_params = {c.name: c for c in system_connectors if c.kind == "parameter"}
-    sys_values: dict[str, ParameterValue] = {}
 
     def apply_system_level(values):
         for v in values:
             if v.name in sys_params:
                 sys_values[v.name] = v
                 continue
+            refuse_driven(v, v.name)
             comp, var = _split_dotted(v.name, by_name, v.origin)
             params[comp][var] = ParameterValue(var, v.value, v.type, v.unit, v.origin)
 
@@ -686,6 +712,13 @@ def _read(ssd: Path, workdir, parameter_set, overrides) -> SystemStructure:
         connections, system_connectors = _apply_system_parameters(
             ssd, connections, system_connectors, sys_params, sys_values, params, by_name
         )
+    for c in connections:
+        if c.table_type is not None:
+            raise SspError(
+                f"{ssd}:{c.line}: connection {c.start} -> {c.end}: ssc:{c.table_type}MappingTransformation on a "
+                "signal connection is not supported (the master moves Integer and Boolean signals unchanged); "
+                "mapping tables are applied on connections from parameter connectors and in .ssm mappings"
+            )
 
     de = root.find(_q("ssd", "DefaultExperiment"))
     start = stop = step = algorithm = order = None

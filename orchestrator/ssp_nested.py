@@ -12,6 +12,12 @@ is refused with the file and line; so are a subsystem connector driven twice or 
 
 Parameter bindings of a subsystem name variables relative to it (``ctrl.Kp``); they are applied after the
 component-level ones and before those of the enclosing systems (the higher level wins, as for the top level).
+
+A subsystem connector of kind ``parameter`` that nothing drives in its parent is a parameter of the
+subsystem: it takes its value from a binding (``K`` in the subsystem's own bindings, ``sub.K`` in an
+enclosing system's, a parameter set or ``--param sub.K=...``) and hands it to the component parameters it
+is connected to, exactly as a top-level parameter connector does; the flattened connections start at the
+system connector ``sub.K``. One driven from the parent (``K -> sub.K``) is a pass-through like any other.
 """
 
 from __future__ import annotations
@@ -52,6 +58,10 @@ def flatten(ssd, system, q, connection_of, connectors_of):
         Between components (full names) and top-level system connectors only.
     scopes : list of (prefix, lxml System element)
         Each nested system with its name prefix (``"sub."``), innermost first: their bindings, in order.
+    parameters : dict of str to Connector or None
+        Subsystem parameter connectors by dotted name (``"sub.K"``): the Connector when nothing drives it and
+        it drives a component (bound by name), None when its parent drives it (a binding of it would be lost:
+        refused by the reader).
     """
     components, raw, scopes = [], [], []
     virtual = {}  # (subsystem path, connector) -> Connector
@@ -85,8 +95,9 @@ def flatten(ssd, system, q, connection_of, connectors_of):
             raw.append((port(c.start_element, c.start_connector), port(c.end_element, c.end_connector), c))
 
     walk(system, "")
+    parameters = {}
     if not scopes:
-        return components, tuple(c for _, _, c in raw), scopes
+        return components, tuple(c for _, _, c in raw), scopes, parameters
     drivers = {}
     for start, end, c in raw:
         if end[0] == "virtual":
@@ -94,6 +105,8 @@ def flatten(ssd, system, q, connection_of, connectors_of):
                 raise SspError(f"{ssd}:{c.line}: subsystem connector {end[1]}.{end[2]} is driven twice "
                                f"(lines {drivers[end][2].line} and {c.line})")
             drivers[end] = (start, end, c)
+            if virtual[(end[1], end[2])].kind == "parameter":
+                parameters[f"{end[1]}.{end[2]}"] = None  # its parent sets it
     flat = []
     for start, end, c in raw:
         if end[0] == "virtual":
@@ -104,6 +117,12 @@ def flatten(ssd, system, q, connection_of, connectors_of):
             if start in seen:
                 raise SspError(f"{ssd}:{c.line}: connections loop through subsystem connector {start[1]}.{start[2]}")
             seen.add(start)
+            if start not in drivers and virtual[(start[1], start[2])].kind == "parameter":
+                # A parameter of the subsystem: bound by name, handed on like a top-level parameter connector.
+                name = f"{start[1]}.{start[2]}"
+                parameters[name] = virtual[(start[1], start[2])]
+                start = ("system", None, name)
+                break
             if start not in drivers:
                 raise SspError(f"{ssd}:{c.line}: subsystem connector {start[1]}.{start[2]} is not driven "
                                "(nothing is connected to it in its parent)")
@@ -116,6 +135,10 @@ def flatten(ssd, system, q, connection_of, connectors_of):
                     f"(unit {unit!r}) would apply in that unit; flattening applies it in the source's: "
                     "declare the transformation on the first connection of the chain"
                 )
+        tables = [x for x in chain if x.table_type is not None]
+        if tables and (len(tables) > 1 or any((x.factor, x.offset) != (1.0, 0.0) for x in chain)):
+            raise SspError(f"{ssd}:{c.line}: a chain through subsystem connectors may carry one mapping table "
+                           "and no other transformation")
         suppress = {x.suppress_unit_conversion for x in chain}
         if len(suppress) > 1:
             raise SspError(f"{ssd}:{c.line}: suppressUnitConversion differs along the chain through subsystem "
@@ -132,6 +155,8 @@ def flatten(ssd, system, q, connection_of, connectors_of):
             factor=factor,
             offset=offset,
             suppress_unit_conversion=suppress.pop(),
+            table_type=tables[0].table_type if tables else None,
+            table=tables[0].table if tables else (),
         ))
     scopes.sort(key=lambda s: -s[0].count("."))  # innermost first
-    return components, tuple(flat), scopes
+    return components, tuple(flat), scopes, parameters

@@ -61,7 +61,8 @@ def register(sub):
         "--isolate",
         action="store_true",
         help="host the FMUs in a child process: a crash, exit() or hang of an FMU becomes an error naming "
-        "the component and call, with the finished rows kept",
+        "the component and call, with the finished rows kept (without it, an FMU that crashes ends "
+        "rotorcosim itself)",
     )
     p.add_argument(
         "--step-timeout",
@@ -132,6 +133,7 @@ def run(args) -> dict:
             result_file=args.out,
             step_timeout=args.step_timeout or DEFAULT_STEP_TIMEOUT,
             handle_signals=True,
+            progress=args.progress,
         )
     if result.stopped_early and not args.allow_early_stop:
         where = f"; results up to t={result.time[-1]:.9g} s are in {args.out} (marked incomplete)" if args.out else ""

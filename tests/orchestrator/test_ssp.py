@@ -114,7 +114,7 @@ def test_mapping_transformation_is_refused_with_line(tmp_path):
                '</ssc:BooleanMappingTransformation></ssd:Connection>')
     path = write_ssd(tmp_path, [component("a", "A.fmu", []), component("b", "B.fmu", [])], [mapping])
     with pytest.raises(SspError, match=r"SystemStructure\.ssd:3: connection a\.y -> b\.u: "
-                                       r"ssc:BooleanMappingTransformation is not supported"):
+                                       r"ssc:BooleanMappingTransformation on a signal connection is not supported"):
         read_ssp(path)
 
 

@@ -130,7 +130,7 @@ def test_ssp2_nested_subsystem_runs(tmp_path, gain_and_ramp, capsys):
     t = result.time
     expected = [6.0 * (10.0 * (t[n] - 0.25) + 1.0) for n in range(2, len(t))]
     assert list(result["out"][2:]) == expected  # exact: every number is a binary fraction
-    record_case("SSP 2.0", "nested subsystem flattened and run", clear_error=True)
+    record_case("SSP", "nested subsystem flattened and run", clear_error=True)
 
 
 def test_nested_system_runs_the_same_in_libcosim(tmp_path, gain_and_ramp):
@@ -151,7 +151,7 @@ def test_nested_system_runs_the_same_in_libcosim(tmp_path, gain_and_ramp):
     theirs = run_libcosim_isolated(tmp_path, stop_time=1.0, step_size=0.125, record=["out"])
     assert list(theirs.time) == list(ours.time[1:])
     assert list(theirs["out"]) == list(ours["out"][1:])
-    record_case("SSP 2.0", "nested subsystem in libcosim (export_flat)", clear_error=True)
+    record_case("SSP", "nested subsystem in libcosim (export_flat)", clear_error=True)
 
 
 def test_nested_connector_driven_twice_is_refused(tmp_path, gain_and_ramp):
@@ -213,10 +213,12 @@ def test_ssm_parameter_mapping_renames_and_transforms(tmp_path, gain_and_ramp):
         result = simulate(system, stop_time=1.0, step_size=0.125, algorithm="jacobi")
     t = result.time
     assert list(result["out"][2:]) == [6.0 * (10.0 * 0.5 * (t[n] - 0.25) + 1.0) for n in range(2, len(t))]
-    record_case("SSP 2.0", ".ssm parameter mapping with a LinearTransformation", clear_error=True)
+    record_case("SSP", ".ssm parameter mapping with a LinearTransformation", clear_error=True)
 
 
-def test_ssm_with_unsupported_transformation_is_refused(tmp_path, gain_and_ramp):
+def test_ssm_table_of_another_type_is_refused(tmp_path, gain_and_ramp):
+    """A Real parameter through an IntegerMappingTransformation: refused with both files and lines (the
+    tables themselves are run in test_ssp_values.py)."""
     (tmp_path / "resources").mkdir()
     (tmp_path / "resources" / "gains.ssv").write_text(SSV)
     (tmp_path / "resources" / "gains.ssm").write_text(SSM.replace(
@@ -225,8 +227,8 @@ def test_ssm_with_unsupported_transformation_is_refused(tmp_path, gain_and_ramp)
         '<ssc:MapEntry source="1" target="2"/></ssc:IntegerMappingTransformation></ssm:MappingEntry>'))
     text = _with_top_binding(NESTED.format(sub_bindings="", g1_bindings="", g2_bindings=""))
     (tmp_path / "SystemStructure.ssd").write_text(text)
-    with pytest.raises(SspError, match=r"gains\.ssm:\d+: mapping entry 'gain_out': ssc:IntegerMappingTransformation "
-                                       r"is not supported"):
+    with pytest.raises(SspError, match=r"SystemStructure\.ssd:\d+: mapping of 'gain_out' \(.*gains\.ssm:\d+\): an "
+                                       r"ssc:IntegerMappingTransformation needs an Integer value, not Real"):
         read_ssp(tmp_path)
 
 
@@ -291,7 +293,7 @@ def test_integer_and_boolean_system_connectors(switch_system):
             simulate(system, stop_time=0.5, step_size=0.125, inputs={"n": n + 0.5})
         with pytest.raises(DefinitionError, match=r"inputs\['on'\]: Boolean system input given 2\.0"):
             simulate(system, stop_time=0.5, step_size=0.125, inputs={"on": 2 * on})
-    record_case("SSP 2.0", "Integer/Boolean system connectors", clear_error=True)
+    record_case("SSP", "Integer/Boolean system connectors", clear_error=True)
 
 
 PARAM_SSD = """<?xml version="1.0" encoding="UTF-8"?>
@@ -346,7 +348,7 @@ def test_system_parameter_connector_binds_component_parameter(tmp_path, gain_and
     with pytest.raises(SspError, match=r"SystemStructure\.ssd:\d+: connection K -> g\.k: system parameter 'K' "
                                        r"has no value"):
         read_ssp(tmp_path)
-    record_case("SSP 2.0", "system parameter connector bound to a component parameter", clear_error=True)
+    record_case("SSP", "system parameter connector bound to a component parameter", clear_error=True)
 
 
 def _enumerated_switch(folder: Path, switch_system: Path) -> Path:
@@ -401,4 +403,4 @@ def test_enumeration_connectors(tmp_path, switch_system):
         r = simulate(system, stop_time=0.5, step_size=0.125, inputs={"n": n, "on": on})
     assert list(r["n_out"][1:]) == list(2 * n[:-1])
     assert list(r["y"][1:]) == list(n[:-1])
-    record_case("SSP 2.0", "Enumeration connectors", clear_error=True)
+    record_case("SSP", "Enumeration connectors", clear_error=True)
