@@ -35,6 +35,8 @@ def true_rotor(effect: str) -> dict:
         d["bearings"][0]["kxx"] = d["bearings"][0]["kyy"] = 1.2e7
     elif effect == "disk_off":  # impeller 1 one node towards NDE
         d["disks"][0]["node"] = 5
+    elif effect == "both_bearings_in":  # both supports one node inward (a pair of discrete moves)
+        d["bearings"][0]["node"], d["bearings"][1]["node"] = 2, 10
     elif effect == "bearing_damping":  # outside the library: damped supports (squeeze film)
         for b in d["bearings"]:
             b["cxx"] = b["cyy"] = 3000.0
@@ -92,6 +94,16 @@ def test_injected_effect_is_found_and_explains_the_data(tmp_path, effect, shapes
     else:
         assert "-> 5" in fit.target
     assert res.before.chi2 > 5 * res.floor_before  # the effect is well above the noise before
+
+
+def test_two_bearings_moved_are_found_as_one_pair_of_moves(tmp_path):
+    ds = synthetic_dataset(tmp_path / "modal.toml", "both_bearings_in", seed=1, shapes=False)
+    res = update(*load_inputs(NOMINAL, ds))
+    assert res.status == "explained", res.verdict
+    assert len(res.accepted) == 1
+    fit = res.accepted[0].fit
+    assert fit.candidate == "moved_element + moved_element" and fit.k == 2
+    assert {c.field: c.after for c in fit.changes} == {"bearings[0].node": "2", "bearings[1].node": "10"}
 
 
 def test_nothing_injected_gives_no_effect_over_ten_noise_draws(tmp_path):

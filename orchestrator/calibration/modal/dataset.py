@@ -1,5 +1,6 @@
 """Modal datasets: measured natural frequencies (with uncertainty), optional damping, whirl, speed and
-mode-shape components at named stations (format in docs/data-formats.md, "Modal datasets").
+mode-shape components at named stations, or impact-test FRFs from which those are extracted
+(:mod:`orchestrator.calibration.modal.frf`; format in docs/data-formats.md, "Modal datasets").
 
 A dataset is a TOML file (or a directory holding ``dataset.toml``) with ``kind = "modal_data"`` (not
 ``"modal"``, which is a modal state-space rotor file). Every bad value is a one-line
@@ -66,6 +67,8 @@ class ModalDataset:
     condition: str
     modes: tuple[MeasuredMode, ...]
     description: str = ""
+    frf: tuple = ()  # FrfChannel, when the modes were extracted from impact-test FRFs
+    extracted: tuple = ()  # ExtractedMode per mode (damping, band) in that case
 
     @property
     def has_shapes(self) -> bool:
@@ -105,7 +108,7 @@ def read_modal_dataset(path) -> ModalDataset:
         hint = " (that is a rotor file)" if data.get("kind") in ("fe", "modal") else ""
         raise DefinitionError(file, "kind",
                               f"must be 'modal_data' for a modal dataset, got {data.get('kind')!r}{hint}")
-    allowed = {"kind", "name", "description", "condition", "speed_rpm", "modes", "source"}
+    allowed = {"kind", "name", "description", "condition", "speed_rpm", "modes", "source", "frf"}
     for k in data:
         if k not in allowed:
             raise DefinitionError(file, k, f"unknown key (allowed: {', '.join(sorted(allowed))})")
@@ -113,6 +116,10 @@ def read_modal_dataset(path) -> ModalDataset:
     if condition not in CONDITIONS:
         raise DefinitionError(file, "condition", f"must be one of {', '.join(CONDITIONS)}, got {condition!r}")
     speed0 = _num(file, "speed_rpm", data.get("speed_rpm", 0.0), nonneg=True)
+    if "frf" in data:
+        if "modes" in data:
+            raise DefinitionError(file, "frf", "give [[modes]] or [[frf]] channels, not both")
+        return _from_frf(file, p.parent, data, condition, speed0)
     raw = data.get("modes")
     if not isinstance(raw, list) or not raw:
         raise DefinitionError(file, "modes", "missing required field (at least one [[modes]] table)")
@@ -182,3 +189,20 @@ def read_modal_dataset(path) -> ModalDataset:
         raise DefinitionError(file, f"modes[{i}].speed_rpm", "a free-free test is at standstill (0 rpm)")
     name = data.get("name", p.stem)
     return ModalDataset(file, str(name), condition, tuple(modes), str(data.get("description", "")))
+
+
+def _from_frf(file, base, data, condition, speed):
+    """A dataset of ``[[frf]]`` channels: the modes extracted from them (:mod:`.frf`)."""
+    from orchestrator.calibration.modal.frf import extract_modes, read_channels
+
+    if condition == "free-free" and speed:
+        raise DefinitionError(file, "speed_rpm", "a free-free test is at standstill (0 rpm)")
+    channels = read_channels(file, base, data["frf"])
+    found = extract_modes(channels)
+    if not found:
+        raise DefinitionError(file, "frf", "no resonance found in the FRFs (no peak above the noise)")
+    modes = tuple(MeasuredMode(e.frequency_hz, e.uncertainty_hz, speed, shape=e.shape,
+                               label=f"FRF peak {i + 1} (zeta {100 * e.damping_ratio:.2g} %)")
+                  for i, e in enumerate(found))
+    name = data.get("name", Path(file).parent.name)
+    return ModalDataset(file, str(name), condition, modes, str(data.get("description", "")), channels, found)

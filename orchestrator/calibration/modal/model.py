@@ -103,21 +103,56 @@ class Prediction:
     n_rigid: int = 0
 
 
-def solve_modes(model, speed: float, keep_shapes: bool = False):
-    """All modes of the FE ``model`` at ``speed`` [rad/s] (full first-order solve; the caller limits BLAS
-    threads once for the whole updating run, see :func:`orchestrator.calibration.modal.update.update`)."""
+GROUPS = {"lateral": (0, 1, 2, 3), "axial": (4,), "torsion": (5,)}  # DOF positions within a node (6 DOF)
+
+
+def _decoupled_blocks(model, D, K, kinds):
+    """DOF indices of the lateral / axial / torsion groups holding ``kinds``, when the 6-DOF model's matrices
+    do not couple those groups with the others (then their modes are exactly the blocks' modes); else None."""
+    if kinds is None or len(model.dof_names) != 6 or set(kinds) >= set(GROUPS):
+        return None
+    pos = np.arange(model.n_dofs) % 6
+    inside = np.isin(pos, [q for k in kinds for q in GROUPS[k]])
+    for A in (model.M, D, K):
+        if np.any(A[np.ix_(inside, ~inside)]) or np.any(A[np.ix_(~inside, inside)]):
+            return None
+    return [np.flatnonzero(np.isin(pos, GROUPS[k])) for k in sorted(set(kinds))]
+
+
+def solve_modes(model, speed: float, keep_shapes: bool = False, kinds=None):
+    """Modes of the FE ``model`` at ``speed`` [rad/s] (the caller limits BLAS threads once for the whole
+    updating run, see :func:`orchestrator.calibration.modal.update.update`).
+
+    ``kinds`` (e.g. ``{"lateral"}``): only modes of those kinds are needed. When the 6-DOF model does not
+    couple the lateral, axial and torsion DOF groups (checked on the matrices), only the needed groups are
+    solved (exactly the same modes, several times faster); the shapes are returned at full size, zero
+    outside the group. Otherwise (or ``kinds`` None) the full problem is solved.
+    """
     M, C, G, K = model.matrices(speed)
+    D = C + speed * G
+    blocks = _decoupled_blocks(model, D, K, kinds)
+    if blocks is None:
+        lam, vec = _eig(M, C, D, K, speed)
+    else:
+        parts = [_eig(M[np.ix_(b, b)], C[np.ix_(b, b)], D[np.ix_(b, b)], K[np.ix_(b, b)], speed) for b in blocks]
+        lam = np.concatenate([p[0] for p in parts])
+        vec = np.zeros((model.n_dofs, lam.size), complex)
+        c = 0
+        for b, (lb, vb) in zip(blocks, parts, strict=True):
+            vec[b, c:c + lb.size] = vb
+            c += lb.size
+    ix = np.arange(model.n_nodes) * len(model.dof_names)
+    return classify(lam, whirl_index=whirl_indices(vec[ix], vec[ix + 1]), shapes=vec if keep_shapes else None,
+                    shares=dof_group_shares(model, vec))
+
+
+def _eig(M, C, D, K, speed):
     if speed == 0 and not np.any(C) and np.array_equal(K, K.T):
         # undamped and symmetric at standstill: the symmetric problem, same modes, several times faster
         w2, phi = sla.eigh(K, M, check_finite=False)
         w = np.sqrt(np.where(w2 > 1e-9 * max(w2.max(), 1.0), w2, 0.0))
-        lam = np.concatenate([1j * w, -1j * w])
-        vec = np.hstack([phi, phi]).astype(complex)
-    else:
-        lam, vec = first_order_eig(M, C + speed * G, K)
-    ix = np.arange(model.n_nodes) * len(model.dof_names)
-    return classify(lam, whirl_index=whirl_indices(vec[ix], vec[ix + 1]), shapes=vec if keep_shapes else None,
-                    shares=dof_group_shares(model, vec))
+        return np.concatenate([1j * w, -1j * w]), np.hstack([phi, phi]).astype(complex)
+    return first_order_eig(M, D, K)
 
 
 def _station_x_rows(model, stations):
@@ -139,8 +174,103 @@ def _dedupe(res, xrows=None):
     return np.array(keep, int)
 
 
-def predict(rf: RotorFile, data: ModalDataset, *, model=None) -> Prediction:
-    """Model modes at the dataset's speeds, paired with the measured ones (see the module docstring)."""
+class ReducedModes:
+    """Ritz-reduced eigensolver for models near a reference model (many candidate evaluations per round).
+
+    Basis, per evaluated model: the reference's lowest undamped modes (symmetric part of ``K`` at standstill)
+    plus, for every DOF where the evaluated model's matrices differ from the reference's, the static
+    attachment vector ``(K_s + s M)^-1 e_j`` (``s = (2 pi f_max)^2`` makes it regular for free rotors). A
+    local change (a section, a bearing, a disk) is then represented to high order, and the reduced problem
+    is ``2 (r + |changed DOFs|)`` first-order states instead of ``2 n``.
+
+    The basis size is checked when the solver is made: the reduced modes of the reference itself must give
+    the full solve's residual within ``tol`` (in units of the data's sigma); the basis grows until they do,
+    and the solver declines (``ok`` False) when it would not be much smaller than the full problem. Only
+    the screening and the fitting iterations use it; every reported fit is solved in full.
+    """
+
+    def __init__(self, rf: RotorFile, data: ModalDataset, reference: Prediction, *, tol: float = 0.01):
+        self.ok = False
+        try:
+            self._build(rf, data, reference, tol)
+        except (sla.LinAlgError, ValueError):  # e.g. a singular mass matrix: the full solve is used
+            self.ok = False
+
+    def _build(self, rf, data, reference, tol):
+        self.model0 = rf.definition().model()
+        self.speeds = sorted({m.speed_rpm for m in data.modes})
+        M0, _, _, K0 = self.model0.matrices(0.0)
+        Ks = 0.5 * (K0 + K0.T)
+        w2, phi = sla.eigh(Ks, M0, check_finite=False)
+        f = np.sqrt(np.abs(w2)) / (2 * np.pi)
+        fmax = max(m.frequency_hz for m in data.modes)
+        self.mats0 = {sp: self.model0.matrices(sp * RPM) for sp in self.speeds}
+        # DOFs where the reference itself departs from the undamped standstill problem the modes come from
+        # (speed-dependent bearing coefficients, dampers): their attachment vectors are always in the basis
+        self.base = {}
+        for sp, (_, C, _, K) in self.mats0.items():
+            d = (K != Ks) | (C != 0)
+            dofs = d.any(0) | d.any(1)
+            self.base[sp] = dofs if dofs.sum() <= 0.2 * K0.shape[0] else np.zeros(K0.shape[0], bool)
+        self.cho = sla.cho_factor(Ks + (2 * np.pi * fmax) ** 2 * M0, check_finite=False)
+        self.ok = False
+        self._own = (None, None)
+        n = self.model0.n_dofs
+        r = int(np.searchsorted(f, 3 * fmax)) + 2 * len(data.modes) + 8
+        while r < 0.4 * n:
+            self.phi = phi[:, :r]
+            self.ok = True
+            p = predict(rf, data, model=self.model0, solver=self)
+            if p.residual.shape == reference.residual.shape and np.max(np.abs(p.residual - reference.residual)) < tol:
+                return
+            self.ok = False
+            r *= 2
+
+    def solve(self, model, speed_rpm: float, keep_shapes: bool, kinds):
+        """Modes of ``model`` (same DOFs as the reference) at ``speed_rpm`` [rpm] in the reduced basis, as
+        :func:`solve_modes` returns them (shapes at full size); ``kinds`` is accepted for the same call and not
+        needed (the reduced problem is small whatever the groups)."""
+        M, C, G, K = model.matrices(speed_rpm * RPM)
+        M0, C0, G0, K0 = self.mats0[speed_rpm]
+        speed = speed_rpm * RPM
+        base = self.base[speed_rpm]
+        diff = np.zeros_like(base)
+        for A, B in ((M, M0), (C, C0), (G, G0), (K, K0)):
+            d = A != B
+            diff |= d.any(0) | d.any(1)
+        r = self.phi.shape[1]
+        if (diff & ~base).sum() <= r:  # a local change: attachment vectors at the changed DOFs
+            E = np.zeros((M.shape[0], int((diff | base).sum())))
+            E[np.flatnonzero(diff | base), np.arange(E.shape[1])] = 1.0
+            T = np.hstack([self.phi, sla.cho_solve(self.cho, E)])
+        else:  # a spread-out change: the model's own lowest undamped modes (symmetric, partial solve)
+            if self._own[0] is not model:
+                Ms, _, _, Ks = model.matrices(0.0)
+                self._own = (model, sla.eigh(0.5 * (Ks + Ks.T), Ms, subset_by_index=[0, r - 1],
+                                             check_finite=False)[1])
+            E = np.zeros((M.shape[0], int(base.sum())))
+            E[np.flatnonzero(base), np.arange(E.shape[1])] = 1.0
+            T = np.hstack([self._own[1], sla.cho_solve(self.cho, E)])
+        Q = np.linalg.qr(T)[0]
+        Mr, Cr, Gr, Kr = (Q.T @ A @ Q for A in (M, C, G, K))
+        Mr = 0.5 * (Mr + Mr.T)
+        if np.array_equal(K, K.T):
+            Kr = 0.5 * (Kr + Kr.T)
+        if speed == 0 and not np.any(C) and np.array_equal(K, K.T):
+            lam, vr = _eig(Mr, np.zeros_like(Mr), np.zeros_like(Mr), Kr, 0.0)
+        else:
+            lam, vr = first_order_eig(Mr, Cr + speed * Gr, Kr)
+        vec = Q @ vr
+        ix = np.arange(model.n_nodes) * len(model.dof_names)
+        return classify(lam, whirl_index=whirl_indices(vec[ix], vec[ix + 1]),
+                        shapes=vec if keep_shapes else None, shares=dof_group_shares(model, vec))
+
+
+def predict(rf: RotorFile, data: ModalDataset, *, model=None, solver: ReducedModes | None = None) -> Prediction:
+    """Model modes at the dataset's speeds, paired with the measured ones (see the module docstring).
+
+    ``solver``: a :class:`ReducedModes` around a nearby reference model (its ``ok`` True) solves the modes in
+    a reduced basis; else (or for a model of another size) the full problem is solved."""
     if model is None:
         d = rf.definition()
         try:
@@ -154,7 +284,10 @@ def predict(rf: RotorFile, data: ModalDataset, *, model=None) -> Prediction:
     macs = {}
     n_rigid = 0
     for speed in sorted({m.speed_rpm for m in data.modes}):
-        res = solve_modes(model, speed * RPM, keep_shapes=True)
+        if solver is not None and solver.ok and model.n_dofs == solver.model0.n_dofs:
+            res = solver.solve(model, speed, True, {m.kind for m in data.modes})
+        else:
+            res = solve_modes(model, speed * RPM, keep_shapes=True, kinds={m.kind for m in data.modes})
         if speed == 0:
             n_rigid = res.n_rigid
         keep = _dedupe(res, np.arange(model.n_nodes) * len(model.dof_names))
@@ -226,6 +359,12 @@ def _pair_order(data, res, cand, group, speed, paired):
 def check_compatible(rf: RotorFile, data: ModalDataset) -> None:
     """One-line errors for a dataset that cannot belong to this rotor (stations, support condition)."""
     d = rf.definition()
+    for i, ch in enumerate(data.frf):
+        for key in ("force", "response"):
+            if getattr(ch, key) not in d.stations:
+                known = ", ".join(d.stations) or "none"
+                raise DefinitionError(data.file, f"frf[{i}].{key}",
+                                      f"station {getattr(ch, key)!r} not in the rotor {rf.path} (stations: {known})")
     for i, m in enumerate(data.modes):
         for s in m.shape:
             if s not in d.stations:

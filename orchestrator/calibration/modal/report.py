@@ -75,6 +75,11 @@ def result_json(result: UpdateResult, data: ModalDataset, **extra) -> dict:
         "noise_floor_before": result.floor_before,
         "noise_floor_after": result.floor_after,
         "modes": _rows(result, data),
+        "frf_channels": [{"force": c.force, "response": c.response, "quantity": c.quantity, "file": c.file}
+                         for c in data.frf],
+        "extracted_modes": [{"frequency_hz": e.frequency_hz, "uncertainty_hz": e.uncertainty_hz,
+                             "damping_ratio": e.damping_ratio, "band_hz": list(e.band_hz),
+                             "reduced_chi2": e.reduced_chi2, "shape": e.shape} for e in data.extracted],
         "effects": [{"type": a.fit.candidate, "target": a.fit.target, "values": a.fit.values, "units": a.fit.units,
                      "nominal": a.fit.nominal, "chi2_before": a.chi2_before, "chi2_after": a.fit.chi2,
                      "p_value": a.p_value, "n_fits_tested": a.n_tested,
@@ -98,6 +103,10 @@ def write_report(result: UpdateResult, data: ModalDataset, out: Path, *, rotor: 
          f"Dataset: {data.name} ({data.condition}, {len(data.modes)} modes). Pairing: by "
          + ("MAC of the measured mode shapes (x components at the stations)" if result.pairing == "MAC"
             else "order within each speed, kind and whirl (no mode shapes in the dataset)") + ".", "",
+         *([f"Modes extracted from {len(data.frf)} impact-test FRF channels (force at "
+            f"{', '.join(sorted({c.force for c in data.frf}))}; one mode plus residual terms fitted per peak, "
+            "natural frequency and its 1-sigma from the fit; damping reported in the labels, not compared).", ""]
+           if data.frf else []),
          f"chi2 (weighted residual, {result.n_residuals} terms): {result.before.chi2:.4g} before, "
          f"{result.after.chi2:.4g} after; 95 % noise floor {result.floor_before:.4g} / {result.floor_after:.4g}.", "",
          "| mode | speed [rpm] | measured [Hz] | model before [Hz] | error | model after [Hz] | error | whirl | MAC |",

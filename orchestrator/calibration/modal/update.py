@@ -21,8 +21,12 @@ equally the one with fewer parameters is examined first.
 
 Search: every candidate at every target is first screened (one Gauss-Newton step from its starting values,
 :func:`screen_candidate`); the best ``TOP_FULL`` continuous ones are then fitted in full (bounded least
-squares, :func:`fit_candidate`); discrete candidates are evaluated exactly. Effects are added one per round on
-top of the previous ones.
+squares, :func:`fit_candidate`); discrete candidates are evaluated as they are, and the best ``PAIR_TOP`` of
+them also in pairs of different elements (two parameters in the test). Effects are added one per round on top
+of the previous ones. Screening and fitting iterations solve the modes in a reduced basis around the
+round's model (:class:`~orchestrator.calibration.modal.model.ReducedModes`: the model's undamped modes plus
+attachment vectors at the DOFs a candidate changes, checked against the full solve when made); every fit
+fitted in full and every accepted effect is solved in full, so the reported ``chi^2`` are exact.
 
 Verdicts: "explained to the noise floor" (effects added and ``chi^2`` at the floor), "partly explained"
 (effects added, residual left), "no effect found" (nothing significant; with "residual left" when
@@ -31,7 +35,8 @@ Verdicts: "explained to the noise floor" (effects added and ``chi^2`` at the flo
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
+from itertools import combinations
 
 import numpy as np
 from scipy.optimize import least_squares
@@ -41,12 +46,13 @@ from scipy.stats import f as f_dist
 from fmus.errors import DefinitionError, RotorcosimError
 from orchestrator.calibration.modal.candidates import ModalCandidate, Target, library
 from orchestrator.calibration.modal.dataset import ModalDataset
-from orchestrator.calibration.modal.model import Prediction, RotorFile, predict
+from orchestrator.calibration.modal.model import Prediction, ReducedModes, RotorFile, predict
 
 ALPHA = 1e-3
 AMBIGUOUS_DCHI2 = 4.0
 FLOOR_LEVEL = 0.95
 TOP_FULL = 4  # candidates fitted in full per round (the best by the screen)
+PAIR_TOP = 4  # the best discrete changes of a round also tried in pairs
 BOUND_MARGIN = 0.01  # a value within 1 % of the (log) span of a bound counts as "at the bound"
 
 
@@ -100,14 +106,16 @@ def _v(p, u):
     return float(np.exp(u)) if p.log else float(u)
 
 
-def fit_candidate(cand: ModalCandidate, target: Target, rf: RotorFile, data: ModalDataset) -> Fit:
-    """Best fit of ``cand`` at ``target`` (bounded least squares on the weighted residual)."""
+def fit_candidate(cand: ModalCandidate, target: Target, rf: RotorFile, data: ModalDataset,
+                  solver: ReducedModes | None = None) -> Fit:
+    """Best fit of ``cand`` at ``target`` (bounded least squares on the weighted residual; the iterations in
+    ``solver``'s reduced basis when given, the returned fit solved in full)."""
     d = rf.definition()
     params = cand.parameters(rf, d, target)
     if not params:
         try:
             new, changes = cand.apply(rf, target, {})
-            pred = predict(new, data)
+            pred = predict(new, data, solver=solver)
         except (RotorcosimError, ValueError, np.linalg.LinAlgError):
             return Fit(cand.name, target.label, {}, {}, {}, np.inf, 1, None)
         return Fit(cand.name, target.label, {}, {}, {}, pred.chi2, 1, new, tuple(changes), (), pred)
@@ -119,7 +127,7 @@ def fit_candidate(cand: ModalCandidate, target: Target, rf: RotorFile, data: Mod
         nonlocal n_res
         vals = {p.name: _v(p, x) for p, x in zip(params, u, strict=True)}
         try:
-            r = predict(cand.apply(rf, target, vals)[0], data).residual
+            r = predict(cand.apply(rf, target, vals)[0], data, solver=solver).residual
         except (RotorcosimError, ValueError, np.linalg.LinAlgError):
             return np.full(n_res or len(data.modes), 1e3)
         n_res = r.size
@@ -132,8 +140,8 @@ def fit_candidate(cand: ModalCandidate, target: Target, rf: RotorFile, data: Mod
         u0 = np.clip([_u(p, v) for p, v in zip(params, start, strict=True)], lo + 1e-9 * (hi - lo),
                      hi - 1e-9 * (hi - lo))
         try:
-            sol = least_squares(fun, u0, bounds=(lo, hi), x_scale=hi - lo, diff_step=1e-6, xtol=1e-10,
-                                ftol=1e-12, max_nfev=25 * len(params))
+            sol = least_squares(fun, u0, bounds=(lo, hi), x_scale=hi - lo, diff_step=1e-6, xtol=1e-8,
+                                ftol=1e-10, max_nfev=25 * len(params))
         except ValueError:
             continue
         c = float(sol.fun @ sol.fun)
@@ -154,13 +162,15 @@ def fit_candidate(cand: ModalCandidate, target: Target, rf: RotorFile, data: Mod
                {p.name: p.nominal for p in params}, pred.chi2, len(params), new, tuple(changes), at, pred)
 
 
-def screen_candidate(cand: ModalCandidate, target: Target, rf: RotorFile, data: ModalDataset) -> Fit:
+def screen_candidate(cand: ModalCandidate, target: Target, rf: RotorFile, data: ModalDataset,
+                     solver: ReducedModes | None = None) -> Fit:
     """Cheap first look: one Gauss-Newton step from the starting values (finite-difference Jacobian in the
-    fitted coordinates), clipped to the bounds, and the true ``chi^2`` there (``k + 2`` model evaluations)."""
+    fitted coordinates), clipped to the bounds, and the ``chi^2`` there (``k + 2`` model evaluations, in
+    ``solver``'s reduced basis when given)."""
     d = rf.definition()
     params = cand.parameters(rf, d, target)
     if not params:
-        return fit_candidate(cand, target, rf, data)
+        return fit_candidate(cand, target, rf, data, solver)
     lo = np.array([_u(p, p.lower) for p in params])
     hi = np.array([_u(p, p.upper) for p in params])
     span = hi - lo
@@ -168,7 +178,7 @@ def screen_candidate(cand: ModalCandidate, target: Target, rf: RotorFile, data: 
     def res(u):
         vals = {p.name: _v(p, x) for p, x in zip(params, u, strict=True)}
         new, changes = cand.apply(rf, target, vals)
-        pred = predict(new, data)
+        pred = predict(new, data, solver=solver)
         return vals, new, changes, pred
 
     try:
@@ -189,6 +199,32 @@ def screen_candidate(cand: ModalCandidate, target: Target, rf: RotorFile, data: 
                if min(x - a, b - x) < BOUND_MARGIN * sp)
     return Fit(cand.name, target.label, vals, {p.name: p.unit for p in params},
                {p.name: p.nominal for p in params}, p1.chi2, len(params), new, tuple(changes), at, p1)
+
+
+def _pairs(fits, lib, targets, data, solver):
+    """Pairs of the best ``PAIR_TOP`` discrete changes of different elements, applied together (e.g. both
+    bearings one node inward: each alone may be beaten by a continuous stand-in, the pair not); a pair counts
+    as two parameters in the evidence test."""
+    cands = {c.name: c for c in lib}
+    best = [f for f in fits if not f.values and f.rf is not None and cands[f.candidate].discrete][:PAIR_TOP]
+    out = []
+    for a, b in combinations(best, 2):
+        ta, tb = targets[(a.candidate, a.target)], targets[(b.candidate, b.target)]
+        if _element(ta) == _element(tb):
+            continue
+        try:
+            rf, changes = cands[b.candidate].apply(a.rf, tb, {})
+            pred = predict(rf, data, solver=solver)
+        except (RotorcosimError, ValueError, np.linalg.LinAlgError):
+            continue
+        out.append(Fit(f"{a.candidate} + {b.candidate}", f"{a.target}; {b.target}", {}, {}, {}, pred.chi2, 2, rf,
+                       tuple(a.changes) + tuple(changes), (), pred))
+    return out
+
+
+def _element(target):
+    d = target.data
+    return (d.get("table"), d.get("index")) if "table" in d else id(target)
 
 
 def _significance(chi2_before, fit, n, k_total):
@@ -224,7 +260,9 @@ def _update(rf, data, max_effects, alpha, candidates):
         if pred.chi2 <= chi2_dist.ppf(FLOOR_LEVEL, max(n - k_total, 1)):
             break
         d = current.definition()
-        fits = [screen_candidate(c, t, current, data) for c in lib for t in c.targets(current, d)]
+        # screening and fitting iterations in a reduced basis around this round's model (checked there)
+        solver = ReducedModes(current, data, pred)
+        fits = [screen_candidate(c, t, current, data, solver) for c in lib for t in c.targets(current, d)]
         fits = [f for f in fits if np.isfinite(f.chi2)]
         fits.sort(key=lambda f: f.chi2)
         # the best continuous ones by the screen are fitted in full
@@ -235,8 +273,10 @@ def _update(rf, data, max_effects, alpha, candidates):
             if len(full) >= TOP_FULL:
                 break
             if f.values:
-                full.append(fit_candidate(cands[f.candidate], targets[(f.candidate, f.target)], current, data))
+                full.append(fit_candidate(cands[f.candidate], targets[(f.candidate, f.target)], current, data,
+                                          solver))
         keys = {(f.candidate, f.target) for f in full}
+        fits += _pairs(fits, lib, targets, data, solver)
         # ranked by chi2 + k ln N (BIC with known variance): of two equal fits, the one with fewer parameters
         fits = sorted([f for f in full if np.isfinite(f.chi2)] + [f for f in fits if (f.candidate, f.target)
                                                                  not in keys], key=lambda f: f.chi2 + f.k * np.log(n))
@@ -253,6 +293,12 @@ def _update(rf, data, max_effects, alpha, candidates):
                 rejected.append((f.candidate, f.target, "implausible: " + ", ".join(
                     f"{name} = {f.values[name]:.4g} at its plausibility bound" for name in f.at_bound)))
                 continue
+            if (f.candidate, f.target) not in keys:  # screened or discrete: its chi2 solved in full
+                full_pred = predict(f.rf, data)
+                f = replace(f, chi2=full_pred.chi2, prediction=full_pred)
+                p, test = _significance(pred.chi2, f, n, k_total)
+                if p * n_tested >= alpha:
+                    continue
             chosen = (f, p)
             break
         if chosen is None:

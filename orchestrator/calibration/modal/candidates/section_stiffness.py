@@ -20,6 +20,8 @@ class SectionStiffness(ModalCandidate):
     def targets(self, rf, definition):
         out = []
         for i, s in enumerate(rf.data.get("shaft", [])):
+            if isinstance(s.get("outer_diameter"), list) or isinstance(s.get("inner_diameter"), list):
+                continue  # a tapered section has no stiffness_diameter to update
             label = f"shaft[{i}]" + (f" {s['name']}" if s.get("name") else "")
             out.append(Target(label, {"index": i}))
         return out
