@@ -13,6 +13,7 @@ NDE bearing: pedestal 5 kg at 150 Hz), outside the timed part.
 from __future__ import annotations
 
 import json
+import os
 import time
 
 import pytest
@@ -26,9 +27,12 @@ from orchestrator.experiments import (
     run_experiment,
     stepped_sine,
 )
+from orchestrator.experiments.runner import _settling_loop
+from orchestrator.experiments.settling import LoopDecomposition
 from orchestrator.master import SystemSimulator
 
-GOALS_S = {"stepped_sine_100": 120.0, "multisine_2x2": 20.0, "calibrate_2x2": 180.0}
+GOALS_S = {"stepped_sine_100": 120.0, "multisine_2x2": 20.0, "calibrate_2x2": 180.0,
+           "stepped_sine_shipped_native": 30.0}
 
 
 def _stepped_sine_100(hmbtr):
@@ -82,6 +86,61 @@ def test_bench_stepped_sine_100_points(benchmark, hmbtr):
     print(f"  ({sim_s:.0f} s simulated in {len(stepped_sine.plan(exp, exp.step_size))} runs)")
     if incomplete:
         print(f"  (result incomplete: {incomplete})")
+
+
+def test_bench_stepped_sine_shipped_native(benchmark, hmbtr_native):
+    # Issue 15: the shipped stepped sine (50 log points x 2 inputs = 100 runs, settle = "auto") on the
+    # native FMUs, 2 workers, planning (loop model + settle times from the poles) included.
+    exp = load_experiment(hmbtr_native / "experiments" / "stepped_sine.toml")
+    sim = SystemSimulator(str(hmbtr_native), algorithm="gauss_seidel")
+    (frf, incomplete), wall = _timed_pedantic(benchmark, lambda: _run_allowing_unsettled(exp, sim))
+    assert frf is not None
+    settling = frf.settling
+    _report(benchmark, "stepped_sine_shipped_native", wall, runs=len(settling), workers=2,
+            incomplete=incomplete, load_average=os.getloadavg(),
+            settle_s_sum=sum(r["settle_s"] for r in settling),
+            extensions=sum(r["extensions"] for r in settling),
+            not_settled=sum(not r["settled"] for r in settling))
+    print(f"  ({len(settling)} runs, load average {os.getloadavg()[0]:.1f}; settle summed "
+          f"{benchmark.extra_info['settle_s_sum']:.1f} s, extensions {benchmark.extra_info['extensions']}, "
+          f"not settled {benchmark.extra_info['not_settled']})")
+
+
+def test_bench_settle_planning(benchmark, hmbtr_native):
+    # The client-side settle planning of the shipped stepped sine (100 runs) on the HMBTR loop model:
+    # modal form (LoopDecomposition, default) against exact binary powers of A only (its fallback), both
+    # single-threaded BLAS, same loop, same run. Both must give the same settle lengths.
+    exp = load_experiment(hmbtr_native / "experiments" / "stepped_sine.toml")
+    sim = SystemSimulator(str(hmbtr_native), algorithm="gauss_seidel")
+    t0 = time.perf_counter()
+    loop = _settling_loop(exp, sim, exp.step_size)
+    loop_s = time.perf_counter() - t0
+
+    def modal():
+        return stepped_sine.plan(exp, exp.step_size, loop=loop)
+
+    runs = benchmark.pedantic(modal, rounds=3, iterations=1)
+    of = LoopDecomposition.of
+    LoopDecomposition.of = classmethod(lambda cls, A: _without_modal_form(of(A)))
+    try:
+        t0 = time.perf_counter()
+        peer = stepped_sine.plan(exp, exp.step_size, loop=loop)
+        peer_s = time.perf_counter() - t0
+    finally:
+        LoopDecomposition.of = of
+    assert [r.settle_steps for r in runs] == [r.settle_steps for r in peer]
+    modal_s = benchmark.stats.stats.min
+    benchmark.extra_info.update(runs=len(runs), states=loop.A.shape[0], loop_model_s=loop_s,
+                                binary_powers_s=peer_s, speedup=peer_s / modal_s, load_average=os.getloadavg())
+    print(f"\nsettle planning, {len(runs)} runs, {loop.A.shape[0]}-state loop: modal {modal_s:.3f} s, "
+          f"binary powers {peer_s:.3f} s ({peer_s / modal_s:.1f}x); loop model {loop_s:.2f} s; "
+          f"load average {os.getloadavg()[0]:.1f}")
+
+
+def _without_modal_form(decomposition):
+    from dataclasses import replace
+
+    return replace(decomposition, s0=None, lam=None, ZV=None, M0=None, powers=[decomposition.Ab])
 
 
 def test_bench_multisine_2x2(benchmark, hmbtr):

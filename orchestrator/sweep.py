@@ -31,7 +31,7 @@ from fmus.errors import RotorcosimError
 from orchestrator.bundle import FolderBundle, WorkerPayload, install
 from orchestrator.isolation import DEFAULT_STEP_TIMEOUT, sweep_guard
 
-__all__ = ["map_points", "CONNECT_TIMEOUT_S"]
+__all__ = ["map_points", "open_scheduler", "CONNECT_TIMEOUT_S"]
 
 #: Seconds to wait for an external scheduler to answer before giving up.
 CONNECT_TIMEOUT_S = 10.0
@@ -81,6 +81,23 @@ def _client(scheduler, n_workers: int | None, allowed_failures: int, connect_tim
         ) as cluster:
             with Client(cluster) as client:
                 yield client
+
+
+@contextmanager
+def open_scheduler(scheduler=None, n_points: int = 2, *, n_workers: int | None = None,
+                   allowed_failures: int = 3, connect_timeout: float = CONNECT_TIMEOUT_S):
+    """What :func:`map_points` would run ``n_points`` points on, opened ahead of the call.
+
+    Yields ``"serial"`` (``scheduler="serial"``, or None with at most one point) or a
+    ``distributed.Client`` (the given one, a connection to an address, or a temporary LocalCluster closed on
+    exit). Lets a caller start the workers while it still prepares the points (their start-up is seconds
+    of process creation and imports).
+    """
+    if scheduler == "serial" or (scheduler is None and n_points <= 1):
+        yield "serial"
+        return
+    with _client(scheduler, n_workers, allowed_failures, connect_timeout) as client:
+        yield client
 
 
 def map_points(

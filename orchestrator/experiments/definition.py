@@ -69,7 +69,13 @@ class SteppedSineSettings:
 
 @dataclass(frozen=True)
 class MultisineSettings:
-    """Schroeder-phase periodic multisine on exact bins of period ``1 / frequency_resolution_hz``."""
+    """Schroeder-phase periodic multisine on exact bins of period ``1 / frequency_resolution_hz``.
+
+    ``settle = "auto"`` (default) settles each input's run at least as many periods as the loop's own poles
+    need (:func:`orchestrator.experiments.settling.settle_periods`, when the system has a linear model),
+    ``settle_periods`` being the floor and ``max_settle_s`` [s] the ceiling; the periods used and whether
+    the run was periodic are reported per run. ``settle = "fixed"``: ``settle_periods`` as given.
+    """
 
     f_min_hz: float
     f_max_hz: float
@@ -79,6 +85,8 @@ class MultisineSettings:
     settle_periods: int = 2
     periods: int = 4
     settle_tolerance: float = 0.01
+    settle: str = "auto"
+    max_settle_s: float = 30.0
 
 
 @dataclass(frozen=True)
@@ -382,6 +390,8 @@ def _multisine(t: _Table) -> MultisineSettings:
         settle_periods=t.number("settle_periods", 2, nonnegative=True, integer=True),
         periods=_periods(t),
         settle_tolerance=t.number("settle_tolerance", 0.01, positive=True),
+        settle=t.string("settle", "auto", choices=("auto", "fixed")),
+        max_settle_s=t.number("max_settle_s", 30.0, positive=True),
     )
 
 

@@ -55,11 +55,14 @@ def identify(
 
 
 def _write_settling(out_dir: Path, result) -> None:
-    """``settling.csv`` beside the dataset: per stepped-sine point the settle time used and if it settled."""
+    """``settling.csv`` beside the dataset: per stepped-sine point (multisine run) the settle time used and
+    whether it settled."""
     rows = getattr(result, "settling", ())
     if not rows:
         return
     lines = ["input,frequency_hz,settle_s,extensions,settled,last_change"]
-    lines += [f"{r['input']},{r['frequency_hz']:.9g},{r['settle_s']:.9g},{r['extensions']},"
-              f"{str(r['settled']).lower()},{r['last_change']:.6g}" for r in rows]
+    # A multisine run excites a band, not one frequency: its frequency_hz cell is empty.
+    lines += [f"{r['input']},{'' if r['frequency_hz'] is None else format(r['frequency_hz'], '.9g')},"
+              f"{r['settle_s']:.9g},{r['extensions']},{str(r['settled']).lower()},{r['last_change']:.6g}"
+              for r in rows]
     (out_dir / "settling.csv").write_text("\n".join(lines) + "\n")

@@ -7,9 +7,13 @@ each line has peak ``rms * sqrt(2 / K)``. Analysis: :mod:`orchestrator.experimen
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
+from fmus.rotor._threads import single_thread_blas
 from orchestrator.experiments import periodic
+from orchestrator.experiments.settling import settle_periods, transient_model
 
 __all__ = [
     "result_frequencies_hz",
@@ -58,9 +62,29 @@ def one_period(exp, j: int, step_size: float) -> np.ndarray:
     return np.fft.irfft(spectrum, n=N)
 
 
-def plan(exp, step_size: float):
-    """One run per input."""
-    return periodic.plan(exp, period_samples(exp, step_size))
+def plan(exp, step_size: float, *, loop=None):
+    """One run per input.
+
+    ``loop``: the system's discrete linear model at ``step_size`` (``control.StateSpace`` with named inputs
+    and outputs) for ``settle = "auto"``: each input's run then settles at least as many periods as the
+    loop's poles need (:func:`orchestrator.experiments.settling.settle_periods`, a quarter of
+    ``settle_tolerance``), ``settle_periods`` being the floor and ``max_settle_s`` the ceiling.
+    """
+    s = exp.settings
+    N = period_samples(exp, step_size)
+    settle = [s.settle_periods] * len(exp.inputs)
+    if loop is not None and s.settle == "auto":
+        cap = max(math.ceil(s.max_settle_s / (N * step_size)), 1)
+        model = None
+        with single_thread_blas():
+            for j, inp in enumerate(exp.inputs):
+                model = transient_model(loop.A, loop.B, loop.C, loop.D, list(loop.input_labels).index(inp),
+                                        [list(loop.output_labels).index(o) for o in exp.outputs], like=model)
+                need = settle_periods(model, one_period(exp, j, step_size), lines(exp, step_size),
+                                      periods=s.periods, fraction=s.settle_tolerance / 4.0, max_periods=cap)
+                if need is not None:  # None: an unstable loop, which the run itself will report
+                    settle[j] = max(settle[j], need)
+    return periodic.plan(exp, N, settle_periods=settle)
 
 
 def excite(exp, run, step_size: float) -> dict[str, np.ndarray]:

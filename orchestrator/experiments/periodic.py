@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 
 from orchestrator.errors import ExperimentError
-from orchestrator.experiments.runs import Run, RunFailure, check_level_drift, check_series
+from orchestrator.experiments.runs import NotSettled, Run, RunFailure, check_level_drift, check_series
 from orchestrator.frf import FrfEstimate, h1_estimate
 
 __all__ = ["plan", "reduce", "combine", "band_bins"]
@@ -28,11 +28,15 @@ def band_bins(f_lo: float, f_hi: float, period_samples: int, step_size: float) -
     return np.arange(k0, k1 + 1)
 
 
-def plan(exp, period_samples: int) -> tuple[Run, ...]:
-    """One run per excited input covering ``settle_periods + periods`` periods."""
+def plan(exp, period_samples: int, *, settle_periods=None) -> tuple[Run, ...]:
+    """One run per excited input covering ``settle_periods + periods`` periods.
+
+    ``settle_periods``: one count per input (default: the experiment's ``settle_periods`` for all).
+    """
     s = exp.settings
-    n = (s.settle_periods + s.periods) * period_samples
-    return tuple(Run(j, inp, n - 1) for j, inp in enumerate(exp.inputs))
+    settle = [s.settle_periods] * len(exp.inputs) if settle_periods is None else list(settle_periods)
+    return tuple(Run(j, inp, (p + s.periods) * period_samples - 1, settle_steps=p * period_samples)
+                 for j, (inp, p) in enumerate(zip(exp.inputs, settle, strict=True)))
 
 
 def reduce(exp, run: Run, series: dict, u_period: np.ndarray, bins: np.ndarray, step_size: float):
@@ -49,10 +53,11 @@ def reduce(exp, run: Run, series: dict, u_period: np.ndarray, bins: np.ndarray, 
     norm = np.linalg.norm(last)
     change = np.linalg.norm(last - first) / norm if norm > 0 else float(np.linalg.norm(first) > 0)
     if change > s.settle_tolerance:
-        raise ExperimentError(
+        raise NotSettled(
             f"{run.label}: response not periodic, it changes by {100 * change:.3g} % between the first and "
             f"last analysed periods (limit {100 * s.settle_tolerance:.3g} %): unstable loop, or increase "
-            "settle_periods"
+            "settle_periods",
+            change,
         )
     # In periodic steady state the last period minus the first is noise only: its spread sets what
     # a change of the mean level may be without meaning a drift.

@@ -8,6 +8,7 @@ Each kind module (``stepped_sine``, ``multisine``, ``chirp``, ``impact``, ``runu
 from __future__ import annotations
 
 import warnings
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import replace
 from functools import partial
 
@@ -17,7 +18,7 @@ from fmus.errors import RotorcosimError
 from orchestrator.errors import ExperimentError
 from orchestrator.experiments import chirp, impact, multisine, runup, stepped_sine
 from orchestrator.experiments.runs import NotSettled, Run, RunFailure
-from orchestrator.sweep import map_points
+from orchestrator.sweep import map_points, open_scheduler
 
 __all__ = [
     "ExperimentIncomplete",
@@ -132,9 +133,15 @@ def _settling_loop(exp, sim, h):
     try:
         return sim.linear_loop(h)
     except RotorcosimError as exc:
-        warnings.warn(f"settle times from the settle_cycles/settle_s rule only: no linear model ({exc})",
-                      stacklevel=3)
+        rule = "settle_periods" if exp.kind == "multisine" else "settle_cycles/settle_s"
+        warnings.warn(f"settle times from the {rule} rule only: no linear model ({exc})", stacklevel=3)
         return None
+
+
+def _plan_with_loop(mod, exp, sim, h):
+    """The runs, with settle times from the system's linear loop where the experiment asks for them."""
+    loop = _settling_loop(exp, sim, h)
+    return mod.plan(exp, h, loop=loop) if loop is not None else mod.plan(exp, h)
 
 
 def _reduce_or_fail(mod, exp, run, series, h):
@@ -169,7 +176,8 @@ def _execute(exp, sim, h, run):
 
     Failures come back as :class:`RunFailure`. A stepped-sine run that fails the settle check is run again
     with its settle time doubled while the experiment allows (``stepped_sine.extended``); ``settling`` then
-    records the settle time used, the extensions and the last change (None for other kinds).
+    records the settle time used, the extensions and the last change; a multisine run its settle time
+    (``frequency_hz`` None) and whether it was periodic (None for the other kinds).
     """
     mod = _KIND_MODULES[exp.kind]
     extensions = 0
@@ -191,7 +199,7 @@ def _execute(exp, sim, h, run):
             part, change, settled = RunFailure(run.index, reason), exc.change, False
         except RotorcosimError as exc:
             return RunFailure(run.index, str(exc)), None
-        if run.frequency_hz is None:
+        if run.frequency_hz is None and exp.kind != "multisine":
             return part, None
         return part, {"input": run.input, "frequency_hz": run.frequency_hz, "settle_s": run.settle_steps * h,
                       "extensions": extensions, "settled": settled, "last_change": change}
@@ -235,18 +243,22 @@ def run_experiment(
     h = _step_size(exp, step_size, sim)
     check_experiment(exp, step_size=h, nyquist_hz=nyquist_hz, simulator=sim)
     mod = _KIND_MODULES[exp.kind]
-    loop = _settling_loop(exp, sim, h)
-    runs = mod.plan(exp, h, loop=loop) if loop is not None else mod.plan(exp, h)
-    outcomes = map_points(
-        partial(_execute, exp, sim, h),
-        runs,
-        scheduler=scheduler,
-        progress=progress,
-        n_workers=n_workers,
-        description=f"{exp.kind} runs",
-        bundles=getattr(sim, "bundles", ()),  # the system's folder travels to workers elsewhere
-        on_lost=lambda run, why: (RunFailure(run.index, f"{run.label}: {why}"), None),
-    )
+    n_runs = len(mod.plan(exp, h))  # the settle times change the runs' lengths, not their number
+    with ThreadPoolExecutor(max_workers=1) as pool:
+        # The settle planning (loop model, poles) runs while the workers start (seconds of process start-up
+        # and imports, mostly waiting).
+        planned = pool.submit(_plan_with_loop, mod, exp, sim, h)
+        with open_scheduler(scheduler, n_runs, n_workers=n_workers) as where:
+            runs = planned.result()
+            outcomes = map_points(
+                partial(_execute, exp, sim, h),
+                runs,
+                scheduler=where,
+                progress=progress,
+                description=f"{exp.kind} runs",
+                bundles=getattr(sim, "bundles", ()),  # the system's folder travels to workers elsewhere
+                on_lost=lambda run, why: (RunFailure(run.index, f"{run.label}: {why}"), None),
+            )
     parts = [part for part, _ in outcomes]
     result = mod.combine(exp, runs, parts, h)
     settling = tuple(info for _, info in outcomes if info is not None)

@@ -44,7 +44,8 @@ class Run:
     frequency_hz : float or None
         Excitation frequency of a stepped-sine run [Hz].
     settle_steps : int
-        Steps of the run spent settling before the measurement windows (stepped sine; 0 otherwise).
+        Steps of the run spent settling before the measurement windows (stepped sine) or the analysed
+        periods (multisine, chirp); 0 otherwise.
     """
 
     index: int

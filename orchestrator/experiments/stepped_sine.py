@@ -15,6 +15,7 @@ from dataclasses import replace
 
 import numpy as np
 
+from fmus.rotor._threads import single_thread_blas
 from orchestrator.errors import ExperimentError
 from orchestrator.experiments.runs import NotSettled, Run, RunFailure, check_level_drift, check_series
 from orchestrator.experiments.settling import settle_samples, transient_model
@@ -54,19 +55,22 @@ def plan(exp, step_size: float, *, loop=None) -> tuple[Run, ...]:
     s = exp.settings
     runs = []
     model = None
-    for inp in exp.inputs:
-        if loop is not None and s.settle == "auto":
-            model = transient_model(loop.A, loop.B, loop.C, loop.D, list(loop.input_labels).index(inp),
-                                    [list(loop.output_labels).index(o) for o in exp.outputs], like=model)
-        for f in s.frequencies_hz:
-            settle, window = _window(exp, float(f), step_size)
-            if model is not None:
-                cap = math.ceil(s.max_settle_s / step_size)
-                need = settle_samples(model, float(f), step_size, window=window,
-                                      fraction=s.settle_tolerance / 4.0, max_samples=cap)
-                if need is not None:  # None: an unstable loop, which the run itself will report
-                    settle = max(settle, need)
-            runs.append(Run(len(runs), inp, settle + 2 * window - 1, float(f), settle))
+    # Small dense products, many of them: BLAS threads would only wait for each other (and for the
+    # other processes of a shared machine).
+    with single_thread_blas():
+        for inp in exp.inputs:
+            if loop is not None and s.settle == "auto":
+                model = transient_model(loop.A, loop.B, loop.C, loop.D, list(loop.input_labels).index(inp),
+                                        [list(loop.output_labels).index(o) for o in exp.outputs], like=model)
+            for f in s.frequencies_hz:
+                settle, window = _window(exp, float(f), step_size)
+                if model is not None:
+                    cap = math.ceil(s.max_settle_s / step_size)
+                    need = settle_samples(model, float(f), step_size, window=window,
+                                          fraction=s.settle_tolerance / 4.0, max_samples=cap)
+                    if need is not None:  # None: an unstable loop, which the run itself will report
+                        settle = max(settle, need)
+                runs.append(Run(len(runs), inp, settle + 2 * window - 1, float(f), settle))
     return tuple(runs)
 
 

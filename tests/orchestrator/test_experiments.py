@@ -285,7 +285,8 @@ def test_failing_points_are_dropped_and_the_rest_kept():
 
 
 def test_multisine_without_settling_is_refused_as_not_periodic():
-    text = MULTISINE.replace("settle_periods = 1", "settle_periods = 0")
+    # The fixed rule: settle = "auto" would settle as many periods as the poles need.
+    text = MULTISINE.replace("settle_periods = 1", 'settle_periods = 0\nsettle = "fixed"')
     with pytest.raises(ExperimentIncomplete, match="not periodic"):
         run_experiment(parse_experiment(text), closed_loop_simulator(), scheduler="serial", progress=False)
 

@@ -2,7 +2,8 @@
 
 Checked against: the closed form of a first-order loop; a brute-force simulation of the windowed harmonic
 fit (the settle length found must leave a change below the requested fraction); the physics that a lightly
-damped pole sets a long settle time next to its frequency only; and the runner's adaptive extension.
+damped pole sets a long settle time next to its frequency only; the exact binary powers of ``A`` (the
+modal form must give the same lengths, delay lines included); and the runner's adaptive extension.
 """
 
 from __future__ import annotations
@@ -154,3 +155,20 @@ def test_delay_lines_of_a_sampled_loop_do_not_break_the_rule():
     a = settle_samples(_model(sys), 90.0, H, window=W, fraction=0.002, max_samples=10**6)
     b = settle_samples(m, 90.0, H, window=W, fraction=0.002, max_samples=10**6)
     assert abs(a - b) <= 0.03 * a  # the delay only shifts the onset by 3 samples (search to 1.5 %)
+
+
+def test_the_modal_form_gives_the_settle_lengths_of_exact_binary_powers():
+    # The delayed resonator: a Jordan block at z = 0 (no eigenvector basis) beside the lightly damped mode.
+    # The modal form must handle it (the fast part is gone after s0 samples) and agree with the exact
+    # binary powers of A to the sample.
+    from dataclasses import replace
+
+    sys = _resonator(100.0, 0.005) * control.ss(np.eye(3, k=-1), [[1.0], [0.0], [0.0]], [[0.0, 0.0, 1.0]],
+                                                 [[0.0]], H)
+    m = transient_model(sys.A, sys.B, sys.C, sys.D, 0, [0])
+    assert m.loop.s0 is not None and m.loop.s0 >= 4 and m.loop.n_slow == 2
+    exact = replace(m, loop=replace(m.loop, s0=None, lam=None, ZV=None, M0=None, powers=[m.loop.Ab]))
+    for f in (20.0, 90.0, 100.0, 400.0):
+        W = max(round(10 / (f * H)), 4)
+        kw = dict(window=W, fraction=0.002, max_samples=10**6)
+        assert settle_samples(m, f, H, **kw) == settle_samples(exact, f, H, **kw)
