@@ -443,6 +443,20 @@ class FmuInstance:
                 self.time,
             )
 
+    def get_strings(self, vrs, time: float) -> list[str]:
+        """fmi2GetString of the value references ``vrs`` (decoded as UTF-8) at ``time`` [s], checked."""
+        values = self._call("getString", vrs, time=time, cls=FmuStepError)
+        return ["" if v is None else v.decode("utf-8", "replace") for v in values]
+
+    def set_strings(self, vrs, values, time: float) -> None:
+        """fmi2SetString of ``values`` (str, encoded as UTF-8) to the value references ``vrs``, checked."""
+        self.set_values("String", vrs, values, time)
+
+    def set_values(self, type_: str, vrs, values, time: float) -> None:
+        """fmi2Set<type_> of ``values`` (Python numbers, bools or str) through FMPy, checked (outside the
+        batched ports)."""
+        self._call(f"set{type_}", vrs, values, time=time, cls=FmuStepError)
+
     def step(self, time: float, step_size: float) -> None:
         """fmi2DoStep from ``time`` over ``step_size`` [s] (checked)."""
         self.check(self.do_step(self.handle, time, step_size, 1), "fmi2DoStep", time)

@@ -208,6 +208,10 @@ def simulate_isolated(
     with load_system(path, **load_kw) as system:
         master = Master(system, step_size=step_size, algorithm=algorithm, record=record)
         names, order = master.record_names, master.order
+        strings = master.string_record_names + (master.string_input_names if inputs else ())
+        if strings:  # the shared rows are float64; String values would be lost on the way back
+            raise RotorcosimError(f"{system.structure.file}: String signals ({', '.join(strings)}) are not carried "
+                                  "out of an isolated run; run it in-process (without --isolate)")
         time = start_time + np.arange(n_steps + 1) * step_size
         u = _input_matrix(system, inputs, time) if inputs else None
     ctx = mp.get_context("spawn")

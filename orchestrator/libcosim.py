@@ -179,6 +179,9 @@ def export_flat(system: System, out_dir: str | Path, *, system_inputs=None) -> P
         )
     connections = []
     for ln in system.links:
+        if ln.table:  # not written by this export: refused rather than dropped
+            raise WiringError(f"{s.file}:{ln.line}: connection {ln.start} -> {ln.end}: its mapping table is not "
+                              "supported by the libcosim export")
         if ln.start_element is None or ln.end_element is None:
             continue
         transform = (

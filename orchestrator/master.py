@@ -19,7 +19,14 @@ the inputs of t_n; its outputs (those of t_{n+k}) are visible to the others from
 and are held for k macro steps (as in libcosim's fixed-step algorithm with a decimation factor).
 
 Connections carry ``end = factor * start + offset`` (SSP LinearTransformation, in the start connector's
-unit), followed by the unit conversion implied by the SSD units of both ends.
+unit), followed by the unit conversion implied by the SSD units of both ends. An Integer or Boolean connection
+to a component input may carry an ssc:Integer/BooleanMappingTransformation instead: the input gets
+``table[start]`` (looked up at every fmi2Set*), and a value the table does not list stops the run naming the
+connection and the value.
+
+String signals (FMU String outputs to String inputs, String system inputs and outputs, recorded String
+variables) are Python ``str`` in the list :attr:`Master.strings`, moved with fmi2GetString/fmi2SetString after
+the float signals of the same component, with the timing of Real signals under both schemes.
 
 Hot loop: one float64 signal vector holds every system input and every component output that is connected
 or recorded. Each component has preallocated value-reference arrays and buffers per type
@@ -87,7 +94,8 @@ def _dotted(element: str | None, connector: str) -> str:
 
 @dataclass(frozen=True)
 class Link:
-    """A checked connection: ``end = factor * start + offset`` (transformation and unit conversion)."""
+    """A checked connection: ``end = factor * start + offset`` (transformation and unit conversion), or for
+    an Integer/Boolean connection with a mapping table ``end = table[start]``."""
 
     start_element: str | None
     start_connector: str
@@ -96,6 +104,10 @@ class Link:
     type: str
     factor: float = 1.0
     offset: float = 0.0
+    #: ssc:Integer/BooleanMappingTransformation as ((source, target), ...) in signal-vector values (0/1 for
+    #: Boolean), empty without one; ``line`` of the connection in the SSD (messages).
+    table: tuple = ()
+    line: int | None = None
 
     @property
     def start(self) -> str:
@@ -225,6 +237,7 @@ def _check_links(structure: SystemStructure, info) -> tuple[Link, ...]:
             raise WiringError(f"{where}: type mismatch {type_s} -> {type_e}")
         if (c.factor, c.offset) != (1.0, 0.0) and type_s != "Real":
             raise WiringError(f"{where}: a LinearTransformation needs Real connectors, not {type_s}")
+        table = _signal_table(c, type_s, where) if c.table_type is not None else ()
         a, b = (
             (1.0, 0.0)
             if c.suppress_unit_conversion
@@ -242,11 +255,32 @@ def _check_links(structure: SystemStructure, info) -> tuple[Link, ...]:
                 type_s,
                 a * c.factor,
                 a * c.offset + b,
+                table,
+                c.line,
             )
         )
     for name in (n for n in (x.name for x in structure.connectors if x.kind == "output") if n not in driven):
         raise WiringError(f"{structure.file}: system output {name!r} is not connected")
     return tuple(links)
+
+
+def _signal_table(c, type_: str, where: str) -> tuple:
+    """The mapping table of signal connection ``c`` as float pairs (the master moves Integer and Boolean
+    signals as float64); SspError for a table the master does not apply."""
+    what = f"{where}: ssc:{c.table_type}MappingTransformation on a signal connection is not supported"
+    if c.end_element is None:
+        raise SspError(f"{what} when it ends at a system output (tables apply on connections to component inputs)")
+    if c.table_type == "Enumeration":
+        raise SspError(f"{what} (Enumeration signals move as their integer values; use an "
+                       "ssc:IntegerMappingTransformation of those values)")
+    if c.table_type != type_:
+        raise SspError(f"{what} between {type_} connectors (it maps {c.table_type} values)")
+    return tuple((float(src), float(dst)) for src, dst in c.table)
+
+
+def _show(type_: str, value: float) -> str:
+    """An Integer/Boolean signal value as the SSD writes it (messages)."""
+    return ("true" if value else "false") if type_ == "Boolean" else str(int(value))
 
 
 def load_system(path, *, parameter_set: str | None = None, overrides=None) -> System:
@@ -500,7 +534,9 @@ class Master:
         Run :meth:`step` and :meth:`run` in the compiled stepping kernel (:mod:`orchestrator.kernel`: the
         same calls and arithmetic in C, results equal bit for bit). Default None: used when every FMU is
         called through ctypes (in-process) and ``ROTORCOSIM_KERNEL`` is not ``0``; False: the Python
-        path; True: required (FmuStepError at :meth:`initialize` if it cannot be used).
+        path; True: required (FmuStepError at :meth:`initialize` if it cannot be used). A system with String
+        signals or mapping tables on signal connections always runs in the Python path (their values are
+        Python objects); the others do not pay for these features.
 
     Examples
     --------
@@ -536,19 +572,31 @@ class Master:
             inst = FmuInstance(system.descriptions[name], name, parameters=system.structure.parameters[name])
             self._plans[name] = _Plan(name, inst, comps[name].step_multiple)
         self._reads: dict[str, list] = {name: [] for name in self.order}
+        # String signals live apart from the float64 vector, in the list ``strings`` (slots in _str_slots); a
+        # String system input keeps an unused float slot too, so the order of System.inputs stays the index.
+        self.string_input_names = tuple(n for n in system.inputs if self._is_string(n))
+        self._str_slots: dict[str, int] = {name: i for i, name in enumerate(self.string_input_names)}
+        self._str_reads: dict[str, list] = {name: [] for name in self.order}
         for link in system.links:
-            self._source_slot(link.start)
-        self.output_names = tuple(outputs) if outputs is not None else system.outputs
-        for name in self.output_names:
+            (self._string_slot if link.type == "String" else self._source_slot)(link.start)
+        outputs = tuple(outputs) if outputs is not None else system.outputs
+        for name in outputs:
             if name not in system.outputs:
                 raise WiringError(
                     f"{system.structure.file}: {name!r} is not a system output "
                     f"(outputs: {', '.join(system.outputs)})"
                 )
+        self.output_names = tuple(n for n in outputs if not self._is_string(n))
+        self.string_output_names = tuple(n for n in outputs if self._is_string(n))
         self._out_probe = self._probe(self.output_names)
-        self.record_names = tuple(record) if record is not None else self.output_names
+        self._str_out_probe = self._string_probe(self.string_output_names)
+        record = tuple(record) if record is not None else outputs
+        self.record_names = tuple(n for n in record if not self._is_string(n))
+        self.string_record_names = tuple(n for n in record if self._is_string(n))
         self._rec_probe = self._probe(self.record_names)
+        self._str_rec_probe = self._string_probe(self.string_record_names)
         self._build_ports()
+        self.strings = [""] * len(self._str_slots)
         # Signal vector: a ctypes array (fast scalar access) with a numpy view (vector access).
         self._csig = (ctypes.c_double * max(len(self._slots), 1))()
         self.signals = np.ctypeslib.as_array(self._csig)[: len(self._slots)]
@@ -583,6 +631,33 @@ class Master:
             self._reads[comp].append(var)
         return self._slots[dotted]
 
+    def _is_string(self, dotted: str) -> bool:
+        """Whether ``dotted`` (a system connector or ``component.variable``) is of type String."""
+        conn = self.system.structure.connector(dotted)
+        if conn is not None:
+            return conn.type == "String"
+        comp, var = self._split(dotted)
+        return self.system.descriptions[comp].variables[var].type == "String"
+
+    def _string_slot(self, dotted: str) -> int:
+        """Index in :attr:`strings` of a String source (system input or component variable)."""
+        if dotted not in self._str_slots:
+            comp, var = self._split(dotted)
+            self._str_slots[dotted] = len(self._str_slots)
+            self._str_reads[comp].append(var)
+        return self._str_slots[dotted]
+
+    def _string_probe(self, names) -> tuple[int, ...]:
+        """Indices in :attr:`strings` of String names (String connections carry no transformation)."""
+        slots = []
+        for name in names:
+            link = self._links_to.get(name)
+            if name in self._str_slots and name in self.system.inputs:
+                slots.append(self._str_slots[name])
+            else:
+                slots.append(self._string_slot(link.start if link is not None else name))
+        return tuple(slots)
+
     def _split(self, dotted: str) -> tuple[str, str]:
         for comp in sorted(self._plans, key=len, reverse=True):
             if dotted.startswith(comp + "."):
@@ -610,20 +685,25 @@ class Master:
         return np.array(slots, dtype=np.intp), (None if identity else factor), (None if identity else offset)
 
     def _build_ports(self) -> None:
+        self._string_io: dict[str, tuple] = {}  # component -> (in vrs, src slots, out vrs, dst slots)
+        self._table_io: dict[str, list] = {}  # component -> [(type, [vr], src slot, {source: target}, Link)]
         for name, plan in self._plans.items():
             desc: FmuDescription = self.system.descriptions[name]
             by_type: dict[str, list] = {}
             for var in self._reads[name]:
                 by_type.setdefault(desc.variables[var].type, []).append(var)
             for type_, names in by_type.items():
-                if type_ == "String":
-                    raise WiringError(
-                        f"component {name!r}: String variables {names} cannot be connected or recorded"
-                    )
                 port = Port(type_, [desc.variables[v] for v in names])
                 dst = np.array([self._slots[f"{name}.{v}"] for v in names], dtype=np.intp)
                 plan.outputs.append((port, dst))
             links = [ln for ln in self.system.links if ln.end_element == name]
+            tabled = [ln for ln in links if ln.table]
+            if tabled:  # set one by one after the lookup (see _push_extra), not in the batched ports
+                links = [ln for ln in links if not ln.table]
+                self._table_io[name] = [
+                    (ln.type, [desc.variables[ln.end_connector].vr], self._slots[ln.start], dict(ln.table), ln)
+                    for ln in tabled
+                ]
             for type_ in ("Real", "Integer", "Boolean"):
                 group = [ln for ln in links if ln.type == type_]
                 if not group:
@@ -637,6 +717,18 @@ class Master:
                 plan.inputs.append(
                     (port, src, None if identity else factor, None if identity else offset, scratch)
                 )
+            group = [ln for ln in links if ln.type == "String"]
+            reads = self._str_reads[name]
+            if group or reads:
+                self._string_io[name] = (
+                    [desc.variables[ln.end_connector].vr for ln in group],
+                    [self._str_slots[ln.start] for ln in group],
+                    [desc.variables[v].vr for v in reads],
+                    [self._str_slots[f"{name}.{v}"] for v in reads],
+                )
+        if self._string_io or self._table_io:
+            # Only a system with String signals or mapping tables pays for them: these shadow the plain methods.
+            self._push, self._pull = self._push_extra, self._pull_extra
 
     # ------------------------------------------------------------------------------------ life cycle
     @property
@@ -752,12 +844,39 @@ class Master:
             else:
                 sig.put(dst, values)
 
+    def _push_extra(self, entry, t) -> None:
+        """:meth:`_push`, then the inputs behind mapping tables and fmi2SetString of the String inputs."""
+        Master._push(self, entry, t)
+        name = self._plan_list[entry[0]].name
+        for type_, vr, slot, table, link in self._table_io.get(name, ()):
+            value = self._csig[slot]
+            mapped = table.get(value)
+            if mapped is None:
+                raise FmuStepError(
+                    f"{self.system.structure.file}:{link.line}: connection {link.start} -> {link.end}: value "
+                    f"{_show(type_, value)} at t={t:.9g} s is not in the mapping table "
+                    f"(sources: {', '.join(_show(type_, v) for v in table)})")
+            entry[2].set_values(type_, vr, [bool(mapped) if type_ == "Boolean" else int(mapped)], t)
+        io = self._string_io.get(name)
+        if io is not None and io[0]:
+            strings = self.strings
+            entry[2].set_strings(io[0], [strings[k] for k in io[1]], t)
+
+    def _pull_extra(self, entry, t) -> None:
+        """:meth:`_pull`, then fmi2GetString of the component's connected or recorded String outputs."""
+        Master._pull(self, entry, t)
+        io = self._string_io.get(self._plan_list[entry[0]].name)
+        if io is not None and io[2]:
+            strings = self.strings
+            for k, value in zip(io[3], entry[2].get_strings(io[2], t), strict=True):
+                strings[k] = value
+
     def _propagate(self) -> None:
         for entry in self._compiled:
             self._push(entry, self._t0)
             self._pull(entry, self._t0)
 
-    def step(self, inputs=None) -> None:
+    def step(self, inputs=None, strings=None) -> None:
         """Advance every component from t_n to t_{n+1} (components with multiple k every k-th step).
 
         Parameters
@@ -766,6 +885,8 @@ class Master:
             System input values at t_{n+1} (default: hold the current ones). Like the output of an upstream
             component, Jacobi gives the components the values of t_n over the step and Gauss-Seidel those of
             t_{n+1}.
+        strings : sequence of str, optional
+            Values of the String system inputs (:attr:`string_input_names`) at t_{n+1}, with the same timing.
 
         Raises
         ------
@@ -774,6 +895,8 @@ class Master:
         FmuDiscard
             A component discarded the step; the master stays at t_n.
         """
+        if strings is not None:
+            return self._step_strings(inputs, strings)
         if self._kernel is not None:  # the same calls and arithmetic, in C
             return self._kernel.step(self, inputs)
         n, h = self._n, self.step_size
@@ -817,6 +940,36 @@ class Master:
         if not math.isfinite(np.add.reduce(self.signals)):
             self._check_finite(t + h, f" (after the step from t={t:.9g} s)")
         self._n = n + 1
+
+    def _step_strings(self, inputs, strings) -> None:
+        # A String system input changes where a Real one does: after the components read theirs (Jacobi,
+        # so they hold the value of t_n over the step) or before (Gauss-Seidel: the value of t_{n+1}).
+        if self.algorithm == "jacobi":
+            self.step(inputs)
+            self.set_string_inputs(strings)
+        else:
+            self.set_string_inputs(strings)
+            self.step(inputs)
+
+    def set_string_inputs(self, values) -> None:
+        """Set the String system inputs (order of :attr:`string_input_names`) at the current point.
+
+        Call it before :meth:`initialize` for the initial values; during a run pass them to :meth:`step`.
+        """
+        values = list(values)
+        if len(values) != len(self.string_input_names) or not all(isinstance(v, str) for v in values):
+            raise DefinitionError(None, "strings", f"expected {len(self.string_input_names)} str values for "
+                                  f"{', '.join(self.string_input_names) or 'no String inputs'}, got {values!r}")
+        self.strings[: len(values)] = values
+
+    def sample_strings(self) -> tuple[str, ...]:
+        """Current values of the String ``record`` variables (order of :attr:`string_record_names`)."""
+        strings = self.strings
+        return tuple(strings[k] for k in self._str_rec_probe)
+
+    def string_outputs(self) -> dict[str, str]:
+        """Current values of the String system outputs, ``{name: value}``."""
+        return {name: self.strings[k] for name, k in zip(self.string_output_names, self._str_out_probe, strict=True)}
 
     def _check_finite(self, at_time: float, context: str = "") -> None:
         bad = np.flatnonzero(~np.isfinite(self.signals))
@@ -884,7 +1037,7 @@ class Master:
             gather(probe, out[i])
         return out
 
-    def advance(self, n_steps: int, *, inputs=None, record=None) -> None:
+    def advance(self, n_steps: int, *, inputs=None, record=None, strings=None, string_record=None) -> None:
         """Run ``n_steps`` macro steps, writing the ``record`` variables after each step into ``record``.
 
         The same as ``step(inputs[j]); sample(record[j])`` for j = 0 .. n_steps - 1, in one call (the compiled
@@ -896,16 +1049,29 @@ class Master:
             Row j: the system inputs at t_{n+j+1} (default: hold the current ones).
         record : ndarray, shape (n_steps, n_record), float64, C order, optional
             Filled with the values of :attr:`record_names` after each step.
+        strings : sequence of n_steps sequences of str, optional
+            Row j: the String system inputs at t_{n+j+1} (see :meth:`step`).
+        string_record : list, optional
+            :meth:`sample_strings` after each step is appended to it.
         """
         if inputs is not None:
             inputs = np.ascontiguousarray(inputs, dtype=float).reshape(n_steps, self._n_inputs)
         if record is not None and (record.dtype != np.float64 or not record.flags.c_contiguous
                                    or record.shape != (n_steps, len(self.record_names))):
             raise ValueError(f"record must be a C-ordered float64 array of shape {(n_steps, len(self.record_names))}")
+        crumb = self.crumb
+        if strings is not None or string_record is not None:  # a system with String signals
+            for j in range(n_steps):
+                self.step(None if inputs is None else inputs[j], None if strings is None else strings[j])
+                if record is not None:
+                    self.sample(record[j])
+                if string_record is not None:
+                    string_record.append(self.sample_strings())
+                crumb[0] = self._n
+            return
         if self._kernel is not None:
             self._kernel.advance(self, n_steps, inputs, record, self._rec_probe)
             return
-        crumb = self.crumb
         for j in range(n_steps):
             self.step(None if inputs is None else inputs[j])
             if record is not None:
@@ -921,6 +1087,7 @@ class Master:
         for plan in self._plan_list:
             plan.inst.reset()
         self.signals[:] = 0.0
+        self.strings[:] = [""] * len(self.strings)
         self._n, self._initialized = 0, False
 
     def close(self) -> None:
@@ -991,6 +1158,8 @@ def _input_matrix(system: System, inputs, time: np.ndarray) -> np.ndarray:
                 f"{system.structure.file}: {name!r} is not a system input "
                 f"(inputs: {', '.join(system.inputs) or 'none'})"
             )
+        if (system.structure.connector(name).type or "Real") == "String":
+            continue  # see _string_inputs
         column = value(time) if callable(value) else value
         column = np.asarray(column, dtype=float)
         if column.shape != time.shape:
@@ -1011,6 +1180,26 @@ def _input_matrix(system: System, inputs, time: np.ndarray) -> np.ndarray:
                 raise DefinitionError(None, f"inputs[{name!r}]", f"{type_} system input given {float(bad)!r}")
         u[:, system.inputs.index(name)] = column
     return u
+
+
+def _string_inputs(system: System, inputs, time: np.ndarray) -> list[list[str]] | None:
+    """Rows (one per communication point) of the String system inputs, or None if the system has none."""
+    names = [n for n in system.inputs if system.structure.connector(n).type == "String"]
+    if not names:
+        return None
+    columns = []
+    for name in names:
+        value = (inputs or {}).get(name, "")
+        if callable(value):
+            column = [value(float(t)) for t in time]
+        else:
+            column = [value] * len(time)
+        bad = next((v for v in column if not isinstance(v, str)), None)
+        if bad is not None:
+            raise DefinitionError(None, f"inputs[{name!r}]", f"String system input given {bad!r} (a str, or "
+                                  "a callable f(t) returning a str, is needed)")
+        columns.append(column)
+    return [list(row) for row in zip(*columns, strict=True)]
 
 
 def simulate(
@@ -1038,9 +1227,11 @@ def simulate(
     algorithm : {"jacobi", "gauss_seidel"}
     inputs : dict, optional
         System input name -> callable ``f(t) -> array`` (t shape (n_steps + 1,)) or array of that length;
-        value i is applied at communication point i. Inputs not given are 0.
+        value i is applied at communication point i. Inputs not given are 0. A String input takes a str or
+        a callable ``f(t: float) -> str`` called at every communication point (not given: ``""``).
     record : sequence of str, optional
-        Variables to record (default: all system outputs).
+        Variables to record (default: all system outputs). String ones go to ``CoSimResult.strings`` and
+        to the CSV as quoted text columns after the Real ones.
     result_file : path-like, optional
         CSV written while running: whole rows, flushed every :data:`FLUSH_SECONDS` of wall time and at the
         end, with the side-car status ``<result_file>.json`` (:func:`orchestrator.results.write_status`:
@@ -1073,10 +1264,12 @@ def simulate(
     n_steps = n_steps_for(start_time, stop_time, step_size)
     time = start_time + np.arange(n_steps + 1) * step_size
     u = _input_matrix(system, inputs, time)
+    su = _string_inputs(system, inputs, time)
     stopped = None
     clock = _time.perf_counter
     with Master(system, step_size=step_size, algorithm=algorithm, record=record) as master:
-        names = master.record_names
+        names, string_names = master.record_names, master.string_record_names
+        srec = [] if string_names else None  # String rows, as tuples
         if (n_steps + 1) * max(len(names), 1) * 8 > MAX_RESULT_BYTES:
             raise DefinitionError(
                 None,
@@ -1092,7 +1285,7 @@ def simulate(
                 "system": str(system.structure.file)}
         writer = None
         if result_file is not None:
-            writer = CsvWriter(result_file, names)
+            writer = CsvWriter(result_file, names, string_names=string_names)
             write_status(result_file, complete=False, reason="running", rows=0, **meta)
         bar = None
         if progress:
@@ -1111,14 +1304,18 @@ def simulate(
             def flush():
                 nonlocal flushed
                 guard.critical = True  # a signal now waits for the rows to be whole
-                writer.write(time[flushed:ready], rows[flushed:ready])
+                writer.write(time[flushed:ready], rows[flushed:ready], None if srec is None else srec[flushed:ready])
                 flushed = ready
                 guard.critical = False
 
             try:
                 master.set_system_inputs(u[0])
+                if su is not None:
+                    master.set_string_inputs(su[0])
                 master.initialize(start_time, stop_time=stop_time)
                 master.sample(rows[0])
+                if srec is not None:
+                    srec.append(master.sample_strings())
                 ready = 1
                 crumb[0] = 0.0
                 has_inputs = u.shape[1] > 0
@@ -1131,7 +1328,8 @@ def simulate(
                     k = min(chunk, n_steps - n)
                     c0 = clock()
                     master.advance(k, inputs=u[n + 1 : n + 1 + k] if has_inputs else None,
-                                   record=rows[n + 1 : n + 1 + k])
+                                   record=rows[n + 1 : n + 1 + k], string_record=srec,
+                                   strings=None if su is None else su[n + 1 : n + 1 + k])
                     n += k
                     ready = n + 1
                     crumb[0] = n
@@ -1183,6 +1381,8 @@ def simulate(
         time=time[:done],
         names=tuple(names),
         values=rows[:done],
+        strings=MappingProxyType({name: tuple(row[j] for row in srec[:done])
+                                  for j, name in enumerate(string_names)}),
         step_time=MappingProxyType(timing),
         wall_time=wall,
         stopped_early=stopped,

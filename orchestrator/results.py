@@ -1,7 +1,9 @@
 """Co-simulation results: a frozen record of time series plus an incremental CSV writer.
 
 CSV layout (docs/data-formats.md, time series): header ``time_s,<name>,...``, one row per communication point,
-values written with ``repr`` precision (17 significant digits) so a CSV round trip is exact.
+values written with ``repr`` precision (17 significant digits) so a CSV round trip is exact. Recorded String
+variables follow the Real columns as text columns, every value quoted (:mod:`csv` quoting: ``"`` doubled;
+commas and line breaks kept inside the quotes); :func:`read_csv` returns them in ``CoSimResult.strings``.
 
 Durability: a run's CSV only ever holds whole rows of finished communication points (rows are appended in
 blocks and flushed to the operating system), and a side-car file ``<result>.json`` (e.g. ``run.csv.json``)
@@ -12,6 +14,8 @@ it is rewritten atomically (write + rename) when the run ends, with the reason i
 
 from __future__ import annotations
 
+import csv
+import io
 import json
 import os
 import time as _time
@@ -44,6 +48,8 @@ class CoSimResult:
         Why the run ended before the stop time (fmi2Discard), else None.
     result_file : Path or None
         CSV written during the run, if any.
+    strings : mapping
+        Recorded String variables: ``{name: tuple of str, one per row}`` (not part of ``names``/``values``).
     """
 
     time: np.ndarray
@@ -53,13 +59,17 @@ class CoSimResult:
     wall_time: float = 0.0
     stopped_early: str | None = None
     result_file: Path | None = None
+    strings: MappingProxyType = field(default_factory=lambda: MappingProxyType({}))
 
-    def __getitem__(self, name: str) -> np.ndarray:
-        """Column of variable ``name``, shape (n_rows,)."""
+    def __getitem__(self, name: str):
+        """Column of variable ``name``: ndarray shape (n_rows,), or a tuple of str for a String variable."""
+        if name in self.strings:
+            return self.strings[name]
         try:
             return self.values[:, self.names.index(name)]
         except ValueError:
-            raise KeyError(f"{name!r} was not recorded (recorded: {', '.join(self.names)})") from None
+            recorded = ", ".join([*self.names, *self.strings])
+            raise KeyError(f"{name!r} was not recorded (recorded: {recorded})") from None
 
     @property
     def n_steps(self) -> int:
@@ -69,8 +79,9 @@ class CoSimResult:
     def to_csv(self, path: str | Path) -> Path:
         """Write the result as CSV (see the module docstring); return the path."""
         path = Path(path)
-        with CsvWriter(path, self.names) as writer:
-            writer.write(self.time, self.values)
+        strings = list(zip(*self.strings.values(), strict=True)) if self.strings else None
+        with CsvWriter(path, self.names, string_names=tuple(self.strings)) as writer:
+            writer.write(self.time, self.values, strings)
         return path
 
 
@@ -81,17 +92,23 @@ _ROWS_PER_WRITE = 16384
 class CsvWriter:
     """Append rows of a time series to a CSV file as a run progresses (context manager)."""
 
-    def __init__(self, path: str | Path, names):
+    def __init__(self, path: str | Path, names, *, string_names=()):
         self.path = Path(path)
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self._fh = open(self.path, "w", encoding="utf-8", newline="\n")
-        self._fh.write(",".join(["time_s", *names]) + "\n")
+        self._fh.write(",".join(["time_s", *names, *string_names]) + "\n")
+        self._n_strings = len(string_names)
         self._fh.flush()  # a run that dies before its first rows still leaves a CSV that parses
         self.rows = 0
 
-    def write(self, time: np.ndarray, values: np.ndarray) -> None:
-        """Append rows ``time[i], values[i, :]`` and flush them to disk."""
-        if len(time):
+    def write(self, time: np.ndarray, values: np.ndarray, strings=None) -> None:
+        """Append rows ``time[i], values[i, :], strings[i]`` and flush them to disk.
+
+        ``strings``: one sequence of str per row (the String columns), when the writer has String names.
+        """
+        if len(time) and self._n_strings:
+            self._write_with_strings(time, values, strings)
+        elif len(time):
             block = np.column_stack([time, values])
             # One printf-style format over many rows at once: the same text as np.savetxt(fmt="%.17g")
             # (exact round trip of float64) at about twice its speed; savetxt formats row by row in Python.
@@ -101,6 +118,19 @@ class CsvWriter:
                 self._fh.write((row * len(part)) % tuple(part.ravel().tolist()))
             self._fh.flush()
             self.rows += len(time)
+
+    def _write_with_strings(self, time, values, strings) -> None:
+        if strings is None or len(strings) != len(time):
+            raise ValueError(f"{self.path}: {len(time)} rows need as many rows of String values")
+        buf = io.StringIO()
+        # QUOTE_NONNUMERIC quotes exactly the str fields, which read_csv reads back as text; repr of a float
+        # (what csv writes) round-trips exactly, like %.17g.
+        out = csv.writer(buf, quoting=csv.QUOTE_NONNUMERIC, lineterminator="\n")
+        for t, row, srow in zip(np.asarray(time).tolist(), np.asarray(values).tolist(), strings, strict=True):
+            out.writerow([t, *row, *srow])
+        self._fh.write(buf.getvalue())
+        self._fh.flush()
+        self.rows += len(time)
 
     def close(self) -> None:
         """Close the file."""
@@ -117,8 +147,20 @@ class CsvWriter:
 def read_csv(path: str | Path) -> CoSimResult:
     """Read a CSV written by :class:`CsvWriter` back into a :class:`CoSimResult`."""
     path = Path(path)
-    with open(path, encoding="utf-8") as fh:
+    with open(path, encoding="utf-8", newline="") as fh:
         header = fh.readline().strip().split(",")
+        first = fh.readline()
+        if '"' in first:  # String columns: quoted text (see the module docstring)
+            fh.seek(0)
+            fh.readline()
+            rows = list(csv.reader(fh, quoting=csv.QUOTE_NONNUMERIC))
+            is_text = [isinstance(v, str) for v in rows[0]]
+            real = [j for j, text in enumerate(is_text) if not text]
+            text = [j for j, text in enumerate(is_text) if text]
+            data = np.array([[row[j] for j in real] for row in rows], dtype=float).reshape(len(rows), len(real))
+            strings = {header[j]: tuple(row[j] for row in rows) for j in text}
+            return CoSimResult(time=data[:, 0], names=tuple(header[j] for j in real[1:]), values=data[:, 1:],
+                               result_file=path, strings=MappingProxyType(strings))
     data = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
     return CoSimResult(time=data[:, 0], names=tuple(header[1:]), values=data[:, 1:], result_file=path)
 

@@ -17,12 +17,13 @@ Nested ``ssd:System`` elements are flattened (:mod:`orchestrator.ssp_nested`: co
 ``ssd:ParameterMapping`` (``.ssm``) renames and transforms bound parameters (:mod:`orchestrator.ssp_mapping`:
 linear transformations and Boolean/Integer/Enumeration mapping tables); parameter values may be
 ``ssv:Real|Integer|Boolean|String|Enumeration`` (an enumeration by item name, resolved against the FMU's type).
-The same tables on a connection from a parameter connector are applied at load time. Anything else that
-changes the meaning of the system (signal dictionaries, mapping tables on signal connections,
-model-exchange components) is refused with an :class:`SspError` naming
-the file and line, never silently ignored. Documents are validated against the XSD schemas of the version they
-declare (``version="1.0"``: those shipped with FMPy; ``"2.0"``: those shipped with pyssp-standard; the same
-subset of elements is read from both) and parsed with entity expansion off (:mod:`orchestrator.safety`).
+The same tables on a connection from a parameter connector are applied at load time; on a signal connection
+they are kept on the :class:`Connection` (the master applies Boolean/Integer ones). Anything else that
+changes the meaning of the system (signal dictionaries, model-exchange components) is refused with an
+:class:`SspError` naming the file and line, never silently ignored. Documents are validated against the
+XSD schemas of the version they declare (``version="1.0"``: those shipped with FMPy; ``"2.0"``: those shipped
+with pyssp-standard; the same subset of elements is read from both) and parsed with entity expansion off
+(:mod:`orchestrator.safety`).
 
 Parameter precedence (last wins): component-level bindings, then system-level bindings (in document order),
 then the chosen parameter set (``parameter_set=``), then single ``overrides``. Parameter names at system
@@ -119,7 +120,8 @@ class Connection:
     suppress_unit_conversion: bool = False
     line: int | None = None
     #: A Boolean/Integer/Enumeration mapping table (ssc:*MappingTransformation): its value type and
-    #: ((source, target), ...); applied at load time on connections from parameter connectors only.
+    #: ((source, target), ...); applied at load time on connections from parameter connectors, by the master
+    #: on signal connections.
     table_type: str | None = None
     table: tuple = ()
 
@@ -712,13 +714,6 @@ def _read(ssd: Path, workdir, parameter_set, overrides) -> SystemStructure:
         connections, system_connectors = _apply_system_parameters(
             ssd, connections, system_connectors, sys_params, sys_values, params, by_name
         )
-    for c in connections:
-        if c.table_type is not None:
-            raise SspError(
-                f"{ssd}:{c.line}: connection {c.start} -> {c.end}: ssc:{c.table_type}MappingTransformation on a "
-                "signal connection is not supported (the master moves Integer and Boolean signals unchanged); "
-                "mapping tables are applied on connections from parameter connectors and in .ssm mappings"
-            )
 
     de = root.find(_q("ssd", "DefaultExperiment"))
     start = stop = step = algorithm = order = None

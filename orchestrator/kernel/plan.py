@@ -88,6 +88,8 @@ def _why_not(master) -> str | None:
     for method in ("_push", "_pull", "step"):  # run() through the kernel would bypass an overridden step
         if getattr(type(master), method) is not getattr(Master, method):
             return f"{type(master).__name__} overrides Master.{method} (per-step Python work)"
+    if getattr(master, "_string_io", None) or getattr(master, "_table_io", None):  # Python-side values
+        return "the system has String signals or mapping tables on signal connections (Python path)"
     for entry in master._compiled:
         inst = entry[2]
         fns = [entry[4]] + [port[0] for port in entry[5]] + [port[0] for port in entry[6]]
@@ -125,7 +127,7 @@ def compile_plan(master, option=None):
     if reason is not None:
         if wanted:
             raise FmuStepError(f"the compiled stepping kernel cannot run this system: {reason}")
-        if reason not in _WARNED and "overrides" not in reason and "ctypes" not in reason:
+        if reason not in _WARNED and "overrides" not in reason and "ctypes" not in reason and "String" not in reason:
             _WARNED.add(reason)
             warnings.warn(f"compiled stepping kernel unavailable, using the Python master: {reason}",
                           RuntimeWarning, stacklevel=3)

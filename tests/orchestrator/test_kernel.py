@@ -107,8 +107,9 @@ def test_hmbtr_loop_equals_python_path_bit_for_bit(built_examples):
     system = load_system(built_examples / "hmbtr", parameter_set="levitation")
     try:
         for algorithm in ("gauss_seidel", "jacobi"):
-            py = _run(system, kernel=False, algorithm=algorithm, n_steps=100, modes=("run",))
-            c = _run(system, kernel=True, algorithm=algorithm, n_steps=100, modes=("run",))
+            # the SSD's declared step Ts/4 (a step that does not divide Ts is refused)
+            py = _run(system, kernel=False, algorithm=algorithm, n_steps=400, modes=("run",), step=5e-5)
+            c = _run(system, kernel=True, algorithm=algorithm, n_steps=400, modes=("run",), step=5e-5)
             for a, b in zip(py, c, strict=True):
                 assert_array_equal(_bits(a), _bits(b))
             assert np.ptp(c[0], axis=0).min() > 0  # the levitation transient moves every output

@@ -108,14 +108,14 @@ def test_unsupported_elements_are_refused(tmp_path, fragment, message):
         read_ssp(path)
 
 
-def test_mapping_transformation_is_refused_with_line(tmp_path):
+def test_mapping_transformation_on_a_signal_connection_is_kept(tmp_path):
+    """The reader keeps the table (the master applies it: tests/reliability/test_ssp_strings.py)."""
     mapping = ('<ssd:Connection startElement="a" startConnector="y" endElement="b" endConnector="u">'
                '<ssc:BooleanMappingTransformation><ssc:MapEntry source="true" target="false"/>'
                '</ssc:BooleanMappingTransformation></ssd:Connection>')
     path = write_ssd(tmp_path, [component("a", "A.fmu", []), component("b", "B.fmu", [])], [mapping])
-    with pytest.raises(SspError, match=r"SystemStructure\.ssd:3: connection a\.y -> b\.u: "
-                                       r"ssc:BooleanMappingTransformation on a signal connection is not supported"):
-        read_ssp(path)
+    (c,) = read_ssp(path).connections
+    assert (c.start, c.end, c.table_type, c.table, c.line) == ("a.y", "b.u", "Boolean", ((True, False),), 3)
 
 
 def test_inline_parameter_set_with_prefix_is_stripped(tmp_path):
