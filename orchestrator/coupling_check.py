@@ -28,6 +28,14 @@ Poles: every complex reference pole with natural frequency in ``[fmin, fmax]`` i
 pole (minimum-cost assignment on the relative distance in the s-plane); the shift is reported as the relative
 change of natural frequency and the change of damping ratio. A configuration *passes* when every channel is
 within ``tolerance_db`` and ``tolerance_deg`` and every paired pole within ``pole_rel`` and ``pole_zeta``.
+
+An unstable reference loop (a growing pole, ``zeta < 0``: e.g. examples/hmbtr_fe's third bending mode under
+its 5 kHz controller) has no steady state, so its "FRF" is the formal transfer function evaluated on the
+unit circle (both sides compute it the same way, from the same kind of lifted / periodic model). The check
+then means the same thing mathematically, and the *pole shifts* are what it says about the physics: the
+growing pole's frequency and (negative) damping ratio reproduced within the tolerances. The criterion is
+unchanged; the report flags the case (``reference_stable``, ``reference_growing_poles``, ``cosim_stable``
+and a ``note``) so that a pass is never read as a stable loop.
 """
 
 from __future__ import annotations
@@ -108,10 +116,22 @@ class CouplingReport:
     digital_inputs: tuple[str, ...] = ()  # system inputs only the controller samples
     lagged_outputs: tuple[str, ...] = ()  # pass-through outputs recorded one step late (record_lags)
     identified: dict = field(default_factory=dict)  # components identified by co-simulation (no provider)
+    growing: tuple[tuple[float, float], ...] = ()  # reference poles growing: (frequency [Hz], zeta < 0)
+    cosim_growing: int = 0  # number of growing co-simulation poles
 
     @property
     def passed(self) -> bool:
         return all(c.passed for c in self.channels) and all(p.passed for p in self.poles)
+
+    @property
+    def stability_note(self) -> str:
+        """For an unstable reference: what the comparison means then (module docstring), else ``""``."""
+        if not self.growing:
+            return ""
+        poles = ", ".join(f"{f:.1f} Hz (zeta {z:+.4f})" for f, z in self.growing)
+        return (f"the reference loop is UNSTABLE (growing poles {poles}; co-simulation: "
+                f"{'unstable' if self.cosim_growing else 'STABLE'}): no steady state exists, so the FRFs compared "
+                "are the formal transfer functions on the unit circle; the pole shifts are the physical check")
 
     def to_dict(self) -> dict:
         return {
@@ -134,9 +154,14 @@ class CouplingReport:
                 "recorded_one_step_late": list(self.lagged_outputs),
             },
             "identified_components": dict(self.identified),
-            "note": (f"components {', '.join(sorted(self.identified))} have no linear provider: the co-simulation "
-                     "side uses a model identified by co-simulating them, so the errors include that "
-                     "identification's error, not only the coupling's") if self.identified else "",
+            "note": "; ".join(n for n in (
+                (f"components {', '.join(sorted(self.identified))} have no linear provider: the co-simulation "
+                 "side uses a model identified by co-simulating them, so the errors include that "
+                 "identification's error, not only the coupling's") if self.identified else "",
+                self.stability_note) if n),
+            "reference_stable": not self.growing,
+            "reference_growing_poles": [{"frequency_hz": f, "zeta": z} for f, z in self.growing],
+            "cosim_stable": not self.cosim_growing,
             "reference_spectral_radius": self.reference_spectral_radius,
             "cosim_spectral_radius": self.cosim_spectral_radius,
             "channels": [asdict(c) for c in self.channels],
@@ -159,8 +184,8 @@ def frequency_grid(reference_poles: np.ndarray, fmin: float, fmax: float, points
             continue
         zeta = -s.real / wn
         fn = wn / (2 * np.pi)
-        if zeta < 0.2 and fmin <= fn <= fmax:
-            extra.extend(fn * (1 + k * max(zeta, 1e-4)) for k in np.linspace(-3, 3, 25))
+        if abs(zeta) < 0.2 and fmin <= fn <= fmax:  # a growing pole (zeta < 0) is as narrow as a decaying one
+            extra.extend(fn * (1 + k * max(abs(zeta), 1e-4)) for k in np.linspace(-3, 3, 25))
     f = np.unique(np.concatenate([f, np.clip(extra, fmin, fmax)])) if extra else f
     return f
 
@@ -298,13 +323,22 @@ def _check_coupling(system, step_size, algorithm, tolerances, reference, points)
     cos_s = np.log(zc.astype(complex)) / ss.dt  # ss: the periodic system, dt = h
     shifts = _pole_shifts(ref_s, cos_s, tolerances)
     held = continuous_inputs(ref)
+    growing = tuple((float(abs(s) / (2 * np.pi)), float(-s.real / abs(s))) for s in ref_s
+                    if _grows(s, ref_s) and s.imag >= 0)
     return CouplingReport(
         algorithm, float(step_size), Ts, f, tuple(channels), shifts,
         spectral_radius(ref) if Ts else None, _radius_per_period(zc, step_size, Ts), tolerances,
         np.array(err_db).T if err_db else np.zeros((len(f), 0)),
         np.array(err_deg).T if err_deg else np.zeros((len(f), 0)),
         held, tuple(q for j, q in enumerate(ref.plant.inputs) if q not in held and np.any(ref.plant.Drq[:, j])),
-        tuple(z for z in ref.plant.outputs if lags.get(z)), identified)
+        tuple(z for z in ref.plant.outputs if lags.get(z)), identified, growing,
+        int(sum(_grows(s, cos_s) for s in cos_s)))
+
+
+def _grows(s: complex, all_s: np.ndarray) -> bool:
+    """A growing pole: ``Re s`` above rounding (1e-9 of the largest pole magnitude; a free rotor's rigid-body
+    poles at ``s = 0`` come out at +-1e-12)."""
+    return bool(s.real > 1e-9 * max(np.abs(all_s[np.isfinite(all_s)]).max(initial=1.0), 1.0))
 
 
 def input_value_at(algorithm: str) -> str:
@@ -321,18 +355,20 @@ def record_lags(system, reference, algorithm: str) -> dict[str, int]:
     that step: the value of ``t_n`` with Jacobi, and with Gauss-Seidel unless the component driving
     ``ch_k.y`` steps before the controller (it then already shows ``t_{n+1}``). Returns ``{output: 1}``.
     """
-    ctrl = reference.metadata.get("controller")
-    if not ctrl:
+    ctrls = tuple(reference.metadata.get("controllers", ()))
+    if not ctrls:
         return {}
     from orchestrator.master import execution_order
 
     order = list(execution_order(system)) if algorithm.replace("-", "_") == "gauss_seidel" else None
-    drivers = {link.end_connector: link.start_element for link in system.links if link.end_element == ctrl}
+    drivers = {(link.end_element, link.end_connector): link.start_element for link in system.links
+               if link.end_element in ctrls}
     lags = {}
     for link in system.links:
-        if link.start_element != ctrl or link.end_element is not None or not link.start_connector.endswith(".v"):
+        ctrl = link.start_element
+        if ctrl not in ctrls or link.end_element is not None or not link.start_connector.endswith(".v"):
             continue
-        src = drivers.get(link.start_connector[:-2] + ".y", ctrl)
+        src = drivers.get((ctrl, link.start_connector[:-2] + ".y"), ctrl)
         ahead = order is not None and (src is None or (src in order and order.index(src) < order.index(ctrl)))
         if not ahead:
             lags[link.end_connector] = 1

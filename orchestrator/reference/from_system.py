@@ -5,10 +5,11 @@ file with the modifications of :mod:`fmus.rotor.modifications`; amplifier-actuat
 :func:`fmus.amplifier.amplifier_ss` per axis with the linearized gains; viscoelastic ring support: its
 generalized Maxwell state space at the initial temperature) or the *digital* controller
 (:func:`fmus.controller.controller_discrete_ss`, sensor gain, excitation added at the sample, delay
-``computation_delay * Ts + extra_delay``; converters taken as ideal: the reference is linear). The
-components are joined in continuous time by the SSP connections with their factors (offsets shift the
-operating point only); none of the co-simulation's coupling code (communication step, Jacobi /
-Gauss-Seidel order) is used.
+``computation_delay * Ts + extra_delay``; converters taken as ideal: the reference is linear). Several
+controllers with one sample period and delay (the rig's one DSP clock; e.g. one per bearing plane) are one
+block-diagonal digital controller; different periods or delays are refused. The components are joined
+in continuous time by the SSP connections with their factors (offsets shift the operating point only);
+none of the co-simulation's coupling code (communication step, Jacobi / Gauss-Seidel order) is used.
 
 The controller FMU's analog pass-through ``ch_k.v = k_s ch_k.y`` is a continuous output. A system input
 that drives a controller input (``ch_k.exc``) is *digital*: the controller samples it at ``t_k``; one that
@@ -27,6 +28,7 @@ from pathlib import Path
 
 import numpy as np
 from fmpy import read_model_description
+from scipy.linalg import block_diag
 
 from fmus.errors import RotorcosimError
 from orchestrator.reference.sampled_data import ContinuousPlant, DigitalController, SampledDataLoop
@@ -218,16 +220,20 @@ def reference_from_system(system, *, speed: float = 0.0, input_hold: float = 0.0
     -------
     SampledDataLoop
         ``plant.inputs`` are the system inputs, ``plant.outputs`` the system outputs;
-        ``metadata["controller"]`` the controller component's name and parameters (or absent).
+        ``metadata["controllers"]`` ``{component: ControllerParameters}`` of the controllers (absent without
+        one), ``metadata["controller"]`` their names joined by ``", "`` (one controller: its name) and, for
+        one controller, ``metadata["controller_parameters"]``. Several controllers are one stacked
+        :class:`DigitalController` (:func:`_one_clock`); their commands and sampled inputs are then named
+        ``<component>.<variable>`` (one controller: ``<variable>``).
 
     Raises
     ------
     NoLinearModelError
-        A component of another kind, or more than one controller.
+        A component of another kind, or controllers with different sample periods or delays.
     """
     structure = system.structure
     blocks: list[_Block] = []
-    ctrl = None
+    ctrls = []
     for comp in structure.components:
         model_name, ins, outs, starts = _description(comp.source)
         kind = _kind(comp.source, model_name)
@@ -240,11 +246,8 @@ def reference_from_system(system, *, speed: float = 0.0, input_hold: float = 0.0
         elif kind == "support":
             blocks.append(_support_block(comp.name, params, ins, outs, _input_starts(comp.source)))
         elif kind == "controller":
-            if ctrl is not None:
-                raise NoLinearModelError(f"{structure.file}: components {ctrl[0]!r} and {comp.name!r} are both "
-                                         "sampled controllers; the reference handles one controller per system")
             law, analog, sampled, commands, cparams = _controller_parts(comp.name, params, ins, outs)
-            ctrl = (comp.name, law, sampled, commands, cparams)
+            ctrls.append((comp.name, law, sampled, commands, cparams))
             blocks.append(analog)
         else:
             raise NoLinearModelError(
@@ -252,15 +255,59 @@ def reference_from_system(system, *, speed: float = 0.0, input_hold: float = 0.0
                 f"{model_name!r} is not one of the kinds the sampled-data reference models "
                 f"({', '.join(SUPPORTED_KINDS)}); check a variant of the system without it, with what it "
                 "feeds the rest as system inputs (e.g. prescribed base motion instead of a ship model)")
-    return _assemble(system, blocks, ctrl).held(input_hold)
+    return _assemble(system, blocks, _one_clock(structure.file, ctrls)).held(input_hold)
+
+
+def _one_clock(file, ctrls):
+    """The controllers of a system as one digital controller on one clock, or None without a controller.
+
+    The controller FMUs sample at ``t_k = t0 + k Ts`` from the system's start ``t0`` (no phase parameter), so
+    controllers with one ``Ts`` sample together: the rig's one DSP clock. Stacked, they are one
+    :class:`DigitalController` whose state, sampled inputs and commands are the controllers' concatenated
+    (block-diagonal ``Ad``, ``Bd``, ``Cd``, ``Dd``: no controller reads another's inputs). The lifted model
+    has one hold delay, so the controllers must also share ``computation_delay * Ts + extra_delay``.
+
+    Returns ``(names, law, sampled, commands, slots, metadata)``: ``slots = (inputs, commands)``, two dicts
+    ``{(component, variable): index}`` into ``sampled`` and ``commands``.
+    """
+    if not ctrls:
+        return None
+    first, law0 = ctrls[0][0], ctrls[0][1]
+    for name, law, *_ in ctrls[1:]:
+        if abs(law.Ts - law0.Ts) > 1e-12 * law0.Ts:
+            raise NoLinearModelError(
+                f"{file}: controllers {first!r} (sample_period {law0.Ts:g} s) and {name!r} (sample_period "
+                f"{law.Ts:g} s) sample at different periods; the reference handles controllers on one clock "
+                "(one sample_period)")
+        if abs(law.delay - law0.delay) > 1e-12 * law0.Ts:
+            raise NoLinearModelError(
+                f"{file}: controllers {first!r} (delay {law0.delay:g} s) and {name!r} (delay {law.delay:g} s, "
+                "computation_delay * Ts + extra_delay) have different delays; the reference handles one delay "
+                "for all controllers")
+    several = len(ctrls) > 1
+    sampled, commands, in_slots, cmd_slots = [], [], {}, {}
+    for name, _, ins, cmds, _ in ctrls:
+        for group, slots, names in ((sampled, in_slots, ins), (commands, cmd_slots, cmds)):
+            for var in names:
+                slots[(name, var)] = len(group)
+                group.append(f"{name}.{var}" if several else var)
+    law = DigitalController(*(block_diag(*(getattr(c[1], k) for c in ctrls)) for k in ("Ad", "Bd", "Cd", "Dd")),
+                            law0.Ts, law0.delay)
+    names = tuple(c[0] for c in ctrls)
+    meta = {"controller": ", ".join(names), "controllers": {c[0]: c[4] for c in ctrls}}
+    if not several:
+        meta["controller_parameters"] = ctrls[0][4]
+    return names, law, tuple(sampled), tuple(commands), (in_slots, cmd_slots), meta
 
 
 def _assemble(system, blocks: list[_Block], ctrl) -> SampledDataLoop:
-    """Join the continuous blocks by the SSP links in continuous time (own algebra, module docstring)."""
+    """Join the continuous blocks by the SSP links in continuous time (own algebra, module docstring);
+    ``ctrl`` is :func:`_one_clock`'s result."""
     sys_in, sys_out = list(system.inputs), list(system.outputs)
-    ctrl_name = ctrl[0] if ctrl else None
+    ctrl_names = ctrl[0] if ctrl else ()
     sampled = ctrl[2] if ctrl else ()
     commands = ctrl[3] if ctrl else ()
+    in_slots, cmd_slots = ctrl[4] if ctrl else ({}, {})
     x_off, u_off, y_off = {}, {}, {}
     nx = nu = ny = 0
     for b in blocks:
@@ -282,8 +329,8 @@ def _assemble(system, blocks: list[_Block], ctrl) -> SampledDataLoop:
     def source(link):
         if link.start_element is None:
             return "q", sys_in.index(link.start_connector)
-        if link.start_element == ctrl_name and link.start_connector in commands:
-            return "a", commands.index(link.start_connector)
+        if (link.start_element, link.start_connector) in cmd_slots:
+            return "a", cmd_slots[(link.start_element, link.start_connector)]
         b = blk[link.start_element]
         return "y", y_off[b.name] + b.outputs.index(link.start_connector)
 
@@ -293,9 +340,9 @@ def _assemble(system, blocks: list[_Block], ctrl) -> SampledDataLoop:
             rows = (Zy, Za, Zq)
             i = sys_out.index(link.end_connector)
         else:
-            if link.end_element == ctrl_name:
+            if link.end_element in ctrl_names:
                 # Both the sampler and the controller's analog pass-through read a controller input.
-                i = sampled.index(link.end_connector)
+                i = in_slots[(link.end_element, link.end_connector)]
                 {"y": Sy, "a": Sa, "q": Sq}[kind][i, j] += link.factor
             b = blk[link.end_element]
             i = u_off[b.name] + b.inputs.index(link.end_connector)
@@ -318,8 +365,5 @@ def _assemble(system, blocks: list[_Block], ctrl) -> SampledDataLoop:
     Cz, Dza, Dzq = Zy @ Cy, Zy @ Dya + Za, Zy @ Dyq + Zq
     plant = ContinuousPlant(A, Ba, Bq, Cr, Drq, Cz, Dza, Dzq, tuple(commands), tuple(sampled),
                             tuple(sys_in), tuple(sys_out))
-    meta = {}
-    if ctrl:
-        meta["controller"] = ctrl_name
-        meta["controller_parameters"] = ctrl[4]
+    meta = dict(ctrl[5]) if ctrl else {}
     return SampledDataLoop(plant, ctrl[1] if ctrl else None, meta)

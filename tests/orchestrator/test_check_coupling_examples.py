@@ -13,7 +13,11 @@ pmb_viscoelastic (both SSDs) Gauss-Seidel at 2.5 us: the structure holds the rin
 moves the 470 Hz stator mode's damping ratio by -0.0109 at 20 us, -0.0055 at 10 us, -0.0027 at 5 us,
 -0.0014 at 2.5 us (first order in h; FRFs within 0.05 dB / 0.41 deg there); ship_rotor/periodic_base.ssd
 Gauss-Seidel at Ts/4 = 25 us: the heavily damped 105 Hz pole (zeta 0.604) moves by +0.0044 at h = Ts,
-+0.0022 at Ts/2, +0.0011 at Ts/4 (0.03 dB, 0.19 deg).
++0.0022 at Ts/2, +0.0011 at Ts/4 (0.03 dB, 0.19 deg). hmbtr_fe (FE rotor, one controller and amplifier per
+plane, stacked on one clock in the reference) Gauss-Seidel at Ts/4 = 50 us: 0.13 dB, 0.57 deg, poles
+0.075 % / 0.0007; its loop is UNSTABLE (third bending mode 470.3 Hz, zeta -0.0066, spectral radius 1.00389
+per period in both models): the FRFs are formal there and the pole shifts the physical check
+(orchestrator/coupling_check.py docstring), so the report must say so.
 
 ship_rotor/SystemStructure.ssd is not here: its ship FMU has no linear model (refused with what to change,
 tested in tests/reference/test_check_coupling.py); its periodic_base.ssd replaces the ship by prescribed base
@@ -26,8 +30,9 @@ import pytest
 
 from orchestrator.cli import main
 
-EXAMPLES = ["hmbtr", "hmbtr_modal", "onboard_rotor", "pmb_viscoelastic", "pmb_viscoelastic/Verification.ssd",
-            "ship_rotor/periodic_base.ssd"]
+EXAMPLES = ["hmbtr", "hmbtr_fe", "hmbtr_modal", "onboard_rotor", "pmb_viscoelastic",
+            "pmb_viscoelastic/Verification.ssd", "ship_rotor/periodic_base.ssd"]
+UNSTABLE = {"hmbtr_fe": 470.3}  # examples whose declared loop is unstable: frequency [Hz] of the growing pole
 ISSUE_TOLERANCES = ["--tolerance-db", "0.5", "--tolerance-deg", "3", "--fmin", "5", "--fmax", "1000",
                     "--pole-tolerance", "0.01", "--zeta-tolerance", "0.002"]
 
@@ -61,6 +66,15 @@ def test_declared_configuration_meets_the_issue_tolerances(built_examples, capsy
     if example.startswith("hmbtr"):
         # y_* are the controller's pass-through ch_k.v, read after its step (first in the declared order).
         assert sorted(out["system_outputs"]["recorded_one_step_late"]) == ["y_DE_x", "y_NDE_x"]
+    # An unstable loop is reported as such (its FRFs are formal), in both models; a stable one as stable.
+    assert out["reference_stable"] == out["cosim_stable"] == (example not in UNSTABLE)
+    if example in UNSTABLE:
+        assert all(abs(p["frequency_hz"] - UNSTABLE[example]) < 1.0 for p in out["reference_growing_poles"])
+        assert "UNSTABLE" in out["note"] and "pole shifts are the physical check" in out["note"]
+        growing = [p for p in out["poles"] if p["reference_zeta"] < 0]
+        assert growing and all(p["cosim_zeta"] < 0 for p in growing)
+    else:
+        assert out["note"] == "" and out["reference_growing_poles"] == []
     assert out["passed"], (f"{example} ({out['algorithm']}, h = {out['step_size']:g} s): worst "
                            f"{out['worst_db']:.3f} dB / {out['worst_deg']:.2f} deg, pole shift "
                            f"{100 * out['worst_pole_rel_shift']:.2f} % / zeta {out['worst_pole_zeta_change']:.4f}: "
