@@ -17,6 +17,7 @@
     unit = "Hz"
     key = "flexible_frequencies_hz.0"   # dotted path into the runner's result; integers index lists
     note = "..."                 # optional: the interpretation behind the number
+    previous = "..."             # optional: the quantity this row had in the previous VALIDATION.md
 
 The result is ``{"example", "title", "rows": [{"quantity", "source", "seed", "model", "unit",
 "deviation_pct", "note"}]}``; ``deviation_pct`` is ``100 (model - seed) / seed`` for numeric pairs.
@@ -114,7 +115,8 @@ def reproduce(example_dir: str | Path, *, only: list[str] | None = None) -> Repr
                 "model": model,
                 "unit": row["unit"],
                 "deviation_pct": _deviation(row["seed"], model),
-                "note": " ".join(s for s in (note, extra) if s),
+                "note": "; ".join(s for s in (note.rstrip(".") if extra else note, extra) if s),
                 "run": run["id"],
+                **({"previous": row["previous"]} if "previous" in row else {}),
             })
     return ReproductionTable(spec.get("example", example_dir.name), spec.get("title", ""), rows)

@@ -2,14 +2,24 @@
 
 The document is never written by hand: every number in it is what ``rotorcosim reproduce`` returns now.
 Hand-written explanations live in ``docs/validation_notes/<example>.md`` and are pasted below each table.
+
+Given the previous document (``previous``), every table gets a *before* column: the model value the previous
+document had for the same example and quantity (or for the quantity a renamed row declares as its
+``previous`` in ``reproduce.toml``), and rows of the previous document that are no longer produced are listed
+under the table, so how each row moved is visible; why it moved is the row's note.
 """
 
 from __future__ import annotations
 
 import datetime as _dt
+import re
+from dataclasses import dataclass, field
 from pathlib import Path
 
+from fmus.errors import DefinitionError
 from orchestrator.reproduce import reproduce
+
+NEW_ROW = "(new)"
 
 HEADER = """# Validation
 
@@ -21,7 +31,16 @@ measured numbers are in the rows whose source says "closed form" or "ROSS".
 """
 
 
+PREVIOUS = """The *before* column is the model value the previous document (generated on {date}) had for the same
+example and quantity, or for the quantity a renamed row had there; `(new)` marks rows it did not have.
+Why a row moved is said in its note and in the "What changed" paragraph below the table.
+
+"""
+
+
 def _fmt(value) -> str:
+    if value is None:
+        return "-"
     if isinstance(value, float):
         return f"{value:.4g}"
     if isinstance(value, list):
@@ -29,30 +48,150 @@ def _fmt(value) -> str:
     return str(value)
 
 
-def render_table(table: dict) -> str:
-    """Markdown table of one example's reproduction rows."""
-    lines = [
-        f"## {table['example']}: {table['title']}",
-        "",
-        "| quantity | source | seed | model | unit | deviation | note |",
-        "|---|---|---|---|---|---|---|",
-    ]
+def _cell(text) -> str:
+    return str(text).replace("|", "\\|").replace("\n", " ")
+
+
+@dataclass
+class PreviousDocument:
+    """The model column of an earlier ``VALIDATION.md``: ``rows[example]`` = ``[(quantity, model text)]`` in
+    document order, ``date`` the generation date it states (``""`` when it states none)."""
+
+    date: str = ""
+    rows: dict[str, list[tuple[str, str]]] = field(default_factory=dict)
+
+    def values(self, example: str, quantity: str) -> list[str]:
+        return [m for q, m in self.rows.get(example, []) if q == quantity]
+
+
+def _split_row(line: str) -> list[str]:
+    """Cells of a markdown table line, honouring escaped ``\\|``."""
+    cells = re.split(r"(?<!\\)\|", line.strip())[1:-1]
+    return [c.strip().replace("\\|", "|") for c in cells]
+
+
+def parse_previous(text: str, *, file=None) -> PreviousDocument:
+    """Read the example tables of a document written by :func:`generate` (any column set that has
+    ``quantity`` and ``model``). ``file`` names the document in errors."""
+    doc = PreviousDocument()
+    m = re.search(r"validation-doc` on (\d{4}-\d{2}-\d{2})", text)
+    doc.date = m.group(1) if m else ""
+    example, cols = None, None
+    for line in text.splitlines():
+        if line.startswith("## "):  # an example's section, or the end of the last one
+            h = re.match(r"## (\S+): ", line)
+            example, cols = (h.group(1) if h else None), None
+            continue
+        if example is None or not line.startswith("|"):
+            if cols is not None:  # the example's table ended: the notes' tables below it are not rows
+                example, cols = None, None
+            continue
+        cells = _split_row(line)
+        if cols is None:
+            if "quantity" in cells and "model" in cells:
+                cols = (cells.index("quantity"), cells.index("model"))
+            continue
+        if set(line.replace("|", "").strip()) <= {"-", ":"}:
+            continue
+        if len(cells) > max(cols):
+            doc.rows.setdefault(example, []).append((cells[cols[0]], cells[cols[1]]))
+    if not doc.rows:
+        raise DefinitionError(file, None, "no example table (with 'quantity' and 'model' columns) found")
+    return doc
+
+
+def _before(table: dict, previous: PreviousDocument) -> tuple[list[str], list[tuple[str, str]]]:
+    """The before value of every row of ``table`` and the previous rows that no row of it takes up."""
+    seen: dict[str, int] = {}
+    used: set[tuple[str, int]] = set()
+    out = []
     for r in table["rows"]:
+        key = r.get("previous") or r["quantity"]
+        k = seen.get(key, 0)
+        seen[key] = k + 1
+        vals = previous.values(table["example"], key)
+        if vals:
+            j = min(k, len(vals) - 1)
+            used.add((key, j))
+            out.append(vals[j])
+        else:
+            out.append(NEW_ROW)
+    counter: dict[str, int] = {}
+    dropped = []
+    for q, m in previous.rows.get(table["example"], []):
+        j = counter.get(q, 0)
+        counter[q] = j + 1
+        if (q, j) not in used:
+            dropped.append((q, m))
+    return out, dropped
+
+
+def render_table(table: dict, previous: PreviousDocument | None = None) -> str:
+    """Markdown table of one example's reproduction rows; with ``previous``, a *before* column and the list
+    of the previous document's rows that are no longer produced."""
+    before, dropped = _before(table, previous) if previous else (None, [])
+    lines = [f"## {table['example']}: {table['title']}", ""]
+    if before is None:
+        lines += ["| quantity | source | seed | model | unit | deviation | note |", "|---|---|---|---|---|---|---|"]
+    else:
+        lines += ["| quantity | source | seed | before | model | unit | deviation | note |",
+                  "|---|---|---|---|---|---|---|---|"]
+    for i, r in enumerate(table["rows"]):
         dev = "" if r["deviation_pct"] is None else f"{r['deviation_pct']:+.1f} %"
-        note = str(r.get("note", "")).replace("|", "\\|").replace("\n", " ")
-        lines.append(f"| {r['quantity']} | {r['source']} | {_fmt(r['seed'])} | {_fmt(r['model'])} | "
-                     f"{r['unit']} | {dev} | {note} |")
+        was = "" if before is None else f"{_cell(before[i])} | "
+        lines.append(f"| {_cell(r['quantity'])} | {_cell(r['source'])} | {_cell(_fmt(r['seed']))} | {was}"
+                     f"{_cell(_fmt(r['model']))} | {r['unit']} | {dev} | {_cell(r.get('note', ''))} |")
+    if dropped:
+        lines += ["", "Rows of the previous document no longer produced: "
+                  + "; ".join(f"{_cell(q)} (was {_cell(m)})" for q, m in dropped) + "."]
     return "\n".join(lines) + "\n"
 
 
-def generate(examples_root: str | Path, *, notes_root: str | Path | None = None) -> str:
-    """Run every example's reproduction under ``examples_root`` and return the markdown document."""
+def _saved_table(file: Path) -> dict:
+    """A table saved by ``rotorcosim reproduce EXAMPLE --json``."""
+    import json
+
+    try:
+        table = json.loads(file.read_text())
+    except (OSError, ValueError) as exc:
+        raise DefinitionError(file, None, f"cannot read saved reproduction: {exc}") from None
+    missing = [k for k in ("example", "title", "rows") if not isinstance(table, dict) or k not in table]
+    if missing:
+        raise DefinitionError(file, missing[0], "missing in the saved reproduction (rotorcosim reproduce --json)")
+    return table
+
+
+def generate(
+    examples_root: str | Path,
+    *,
+    notes_root: str | Path | None = None,
+    previous: PreviousDocument | None = None,
+    results_root: str | Path | None = None,
+) -> str:
+    """Run every example's reproduction under ``examples_root`` and return the markdown document;
+    ``previous`` (:func:`parse_previous`) adds the *before* columns. ``results_root``: a folder of saved
+    reproductions, ``<example folder name>.json`` as ``rotorcosim reproduce EXAMPLE --json`` prints them
+    (run in parallel or elsewhere); they are rendered instead of being run, and the header says so."""
     examples_root = Path(examples_root)
     notes_root = Path(notes_root) if notes_root else None
-    parts = [HEADER.format(date=_dt.date.today().isoformat())]
+    results_root = Path(results_root) if results_root else None
+    sections, saved = [], []
     for spec in sorted(examples_root.glob("*/reproduce.toml")):
-        table = reproduce(spec.parent).to_dict()
-        parts.append(render_table(table))
+        file = results_root / f"{spec.parent.name}.json" if results_root else None
+        if file is not None and file.is_file():
+            table = _saved_table(file)
+            saved.append(spec.parent.name)
+        else:
+            table = reproduce(spec.parent).to_dict()
+        sections.append((spec, table))
+    parts = [HEADER.format(date=_dt.date.today().isoformat())]
+    if saved:
+        parts.append(f"The tables of {', '.join(saved)} were rendered from saved `rotorcosim reproduce --json` "
+                     "results of the same code (`validation-doc --results`).\n")
+    if previous is not None:
+        parts.append(PREVIOUS.format(date=previous.date or "an earlier date"))
+    for spec, table in sections:
+        parts.append(render_table(table, previous))
         if notes_root and (notes_root / f"{spec.parent.name}.md").is_file():
             parts.append((notes_root / f"{spec.parent.name}.md").read_text())
         parts.append("")

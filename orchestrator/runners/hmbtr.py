@@ -1,10 +1,20 @@
 """Seed-reproduction runners of the HMBTR control designs (thesis Sect. 4.1-4.5): ``hmbtr_control`` (SISO
 vs modal: sensitivity, compliance, unbalance, load), ``hmbtr_sensitivity`` (design variants: notch shape,
-actuator gains) and ``hmbtr_continuous`` (the same design as a continuous, delay-free loop: evidence).
+actuator gains, computation delay), ``hmbtr_reference`` (the same variants on the exact sampled-data
+reference) and ``hmbtr_continuous`` (the same design as a continuous, delay-free loop: evidence).
 
 The first two run the analyses of :mod:`orchestrator.analysis` on the analytic loops of SSP systems given relative
 to the example folder (default: the SISO PID system ``.`` = examples/hmbtr and the modal system
-``../hmbtr_modal``), so their numbers are those of the co-simulated loops (Gauss-Seidel at 200 us).
+``../hmbtr_modal``), so their numbers are those of the co-simulated loops as the systems declare them
+(Gauss-Seidel at 50 us, 5 kHz controller with faithful sampled-data timing). ``hmbtr_reference`` uses none of
+the co-simulation's coupling code (:mod:`orchestrator.reference`, docs/validation_notes/hmbtr_timing.md).
+
+Variants are given as runner arguments, never by editing the example: ``gains = "magnetic circuit"`` (the
+actuator's k_i, k_x from eqs. 19-20 with the project's estimated pole area, the reading before Table 8's
+measured gains; a modal law's ``kx_compensation`` follows, it compensates that very stiffness), ``notch =
+{depth_db, damping}`` (every notch's shape), ``add_notch`` (a notch block appended to every chain),
+``remove_notch`` (frequency [Hz] of the notches to drop), ``overrides`` (SSP parameters such as
+``controller.computation_delay``).
 
 Physical choices, stated once (the thesis is silent or the model cannot do better):
 
@@ -30,7 +40,7 @@ from pathlib import Path
 import numpy as np
 
 from orchestrator.analysis import analytic_compliance, analytic_sensitivity, system_loop, unbalance_response
-from orchestrator.analysis.loop import dominant_pole
+from orchestrator.analysis.loop import dominant_pole, nyquist_hz
 from orchestrator.analysis.unbalance import OZ_IN
 from orchestrator.runners import runner
 
@@ -64,34 +74,88 @@ def _chains(law: dict):
     return chains
 
 
-def law_variant(law_text: str, *, notch: dict | None = None, add_notch: dict | None = None) -> str:
-    """The law with every notch's ``depth_db``/``damping`` set from ``notch``, and/or ``add_notch`` (a notch
-    block's fields) appended to every chain. Returns JSON."""
+def law_variant(
+    law_text: str, *, notch: dict | None = None, add_notch: dict | None = None, remove_notch: float | None = None,
+    kx_compensation: dict | None = None,
+) -> str:
+    """The law with the notches at ``remove_notch`` [Hz] dropped, every notch's ``depth_db``/``damping`` set
+    from ``notch``, ``add_notch`` (a notch block's fields) appended to every chain, and a modal law's
+    ``kx_compensation`` fields updated from ``kx_compensation``. Returns JSON."""
     law = json.loads(law_text)
     for chain in _chains(law):
+        if remove_notch is not None:
+            chain[:] = [b for b in chain if not (b.get("type") == "notch"
+                                                 and abs(float(b["frequency_hz"]) - remove_notch) < 1e-9)]
         if notch:
             for block in chain:
                 if block.get("type") == "notch":
                     block.update(notch)
         if add_notch:
             chain.append({"type": "notch", **add_notch})
+    if kx_compensation and law.get("kx_compensation"):
+        law["kx_compensation"] = {**law["kx_compensation"], **kx_compensation}
     return json.dumps(law)
 
 
-def _variant_loop(example_dir: Path, system: str, *, notch=None, add_notch=None, overrides=None):
-    loop = system_loop(example_dir / system, overrides=dict(overrides or {}))
-    if notch or add_notch:
-        comp = _law_component(loop)
-        law = law_variant(loop.component(comp).parameters["law"], notch=notch, add_notch=add_notch)
-        loop = loop.with_parameter(comp, "law", law)
-    return loop
+def magnetic_circuit_gains(amplifier_parameters: dict) -> tuple[float, float]:
+    """``(k_i [N/A], k_x [N/m])`` of the push-pull force law (eqs. 19-20) for an amplifier's SSP parameters
+    (the FMU's defaults for the rest: the project's estimated pole area and iron path)."""
+    from fmus.amplifier.actuator import theoretical_gains
+    from fmus.amplifier.parameters import AmplifierParameters
+
+    skip = ("force_law", "current_gain", "position_stiffness")
+    p = AmplifierParameters.from_dict({k: v for k, v in amplifier_parameters.items() if k not in skip})
+    return theoretical_gains(p)
+
+
+def variant_overrides(
+    path: Path, *, gains: str | None = None, notch=None, add_notch=None, remove_notch=None, overrides=None
+) -> dict:
+    """SSP overrides that turn the system at ``path`` into a design variant (see the module docstring)."""
+    from orchestrator.master import load_system
+
+    ov = dict(overrides or {})
+    if gains not in (None, "magnetic circuit"):
+        from fmus.errors import DefinitionError
+
+        raise DefinitionError(None, "args.gains", f"must be 'magnetic circuit' or omitted, got {gains!r}")
+    if not (gains or notch or add_notch or remove_notch is not None):
+        return ov
+    with load_system(path, overrides=ov) as system:
+        params = {c: {k: getattr(v, "value", v) for k, v in d.items()} for c, d in system.structure.parameters.items()}
+    comp = next(c for c, d in params.items() if "law" in d)
+    comp_gains = None
+    if gains:
+        k_i, k_x = magnetic_circuit_gains(params.get("amplifier", {}))
+        ov.update({"amplifier.force_law": "linear", "amplifier.current_gain": k_i,
+                   "amplifier.position_stiffness": k_x})
+        comp_gains = {"k_i": k_i, "k_x": k_x}
+    ov[f"{comp}.law"] = law_variant(params[comp]["law"], notch=copy.deepcopy(notch), add_notch=add_notch,
+                                    remove_notch=remove_notch, kx_compensation=comp_gains)
+    return ov
+
+
+def _variant_loop(example_dir: Path, system: str, **variant):
+    return system_loop(example_dir / system, overrides=variant_overrides(example_dir / system, **variant))
+
+
+def _peak_note(channels, peaks, freqs, zone) -> str:
+    per = ", ".join(f"{c.removeprefix('exc_').removesuffix('_x')} {p:.3g} at {f:.0f} Hz"
+                    for c, p, f in zip(channels, peaks, freqs, strict=True))
+    return f"{per}; zone {zone}"
 
 
 def _sensitivity(loop) -> dict:
-    rho, f_pole = dominant_pole(loop)
-    out = {"spectral_radius": rho, "dominant_pole_hz": f_pole, "stable": rho < 1.0}
-    if rho >= 1.0:  # no steady state: no sensitivity, no zone
-        return {**out, "peak": None, "peak_max": None, "peak_frequency_hz": None, "zone": "unstable"}
+    rho_step, f_pole = dominant_pole(loop)
+    # The loop's poles are per communication step h; per controller sample Ts = 0.5 / Nyquist they are
+    # raised to Ts / h, the measure of the sampled-data reference and of the earlier h = Ts loops.
+    rho = rho_step ** (0.5 / nyquist_hz(loop) / loop.step_size)
+    out = {"spectral_radius": rho, "spectral_radius_per_step": rho_step, "dominant_pole_hz": f_pole,
+           "stable": rho_step < 1.0}
+    if rho_step >= 1.0:  # no steady state: no sensitivity, no zone
+        note = f"unstable: spectral radius {rho:.5f} per controller sample, pole at {f_pole:.0f} Hz"
+        return {**out, "peak": None, "peak_max": None, "peak_frequency_hz": None, "zone": "unstable",
+                "summary": note}
     r = analytic_sensitivity(loop)
     return {
         **out,
@@ -100,6 +164,7 @@ def _sensitivity(loop) -> dict:
         "peak_max": float(r.peak.max()),
         "peak_frequency_hz": r.peak_frequency_hz.tolist(),
         "zone": r.zone,
+        "summary": _peak_note(r.channels, r.peak, r.peak_frequency_hz, r.zone),
     }
 
 
@@ -187,13 +252,15 @@ def run_control(
             s["unbalance"]["max_near_first_bending_um"][st], m["unbalance"]["max_near_first_bending_um"][st]
         )
     ratio_de = m["compliance_peak_um_per_n"]["AMB_DE"] / s["compliance_peak_um_per_n"]["AMB_DE"]
+    comp_at = {k: designs[k]["compliance_peak_frequency_hz"]["AMB_NDE"] for k in designs}
     unb_note = (
         f"at {bending:.1f} Hz; max within +-20 %: {reduction['unbalance_near_first_bending_AMB_NDE']:.0f} % (NDE), "
         f"{reduction['unbalance_near_first_bending_AMB_DE']:.0f} % (DE)"
     )
     comp_note = (
         f"force at {force_station} (no test-article station in Appendix B); "
-        f"DE: {reduction['compliance_peak_AMB_DE']:.0f} %"
+        f"DE: {reduction['compliance_peak_AMB_DE']:.0f} %; NDE peaks at {comp_at['siso']:.3g} Hz (SISO), "
+        f"{comp_at['modal']:.3g} Hz (modal)"
     )
     return {
         **designs,
@@ -204,27 +271,53 @@ def run_control(
         "notes": {
             "reduction_pct.unbalance_first_bending_AMB_NDE": unb_note,
             "reduction_pct.compliance_peak_AMB_NDE": comp_note,
+            "siso.sensitivity.peak_max": s["sensitivity"]["summary"],
+            "modal.sensitivity.peak_max": m["sensitivity"]["summary"],
+            "siso.unbalance.peak_um.AMB_NDE": f"at {s['unbalance']['peak_speed_hz']['AMB_NDE']:.1f} Hz",
+            "modal.unbalance.peak_um.AMB_NDE": f"at {m['unbalance']['peak_speed_hz']['AMB_NDE']:.1f} Hz",
         },
     }
 
 
 @runner("hmbtr_sensitivity")
-def run_sensitivity(
-    example_dir: Path,
-    *,
-    system: str = ".",
-    notch: dict | None = None,
-    add_notch: dict | None = None,
-    overrides: dict | None = None,
-) -> dict:
-    """Peak sensitivity of one design variant: ``notch = {depth_db, damping}`` replaces every notch's
-    shape, ``add_notch = {frequency_hz, depth_db, damping}`` appends a notch to every chain,
-    ``overrides`` sets parameters (``{"amplifier.current_gain": ...}``). An unstable variant reports its
-    spectral radius and ``zone = "unstable"``."""
-    loop = _variant_loop(
-        Path(example_dir), system, notch=copy.deepcopy(notch), add_notch=add_notch, overrides=overrides
-    )
-    return _sensitivity(loop)
+def run_sensitivity(example_dir: Path, *, system: str = ".", **variant) -> dict:
+    """Peak sensitivity of one design variant of the co-simulated loop (``gains``, ``notch``, ``add_notch``,
+    ``remove_notch``, ``overrides``: module docstring). An unstable variant reports its spectral radius and
+    ``zone = "unstable"``; the row notes carry the per-channel peaks or the unstable pole."""
+    path = Path(example_dir) / system
+    ov = variant_overrides(path, **variant)
+    out = _sensitivity(system_loop(path, overrides=ov))
+    note = out["summary"]
+    if variant.get("gains"):
+        out["k_i"], out["k_x"] = ov["amplifier.current_gain"], ov["amplifier.position_stiffness"]
+        note = f"k_i {out['k_i']:.4g} N/A, k_x {out['k_x']:.4g} N/m; {note}"
+    out["notes"] = {k: note for k in ("peak_max", "zone", "spectral_radius")}
+    return out
+
+
+@runner("hmbtr_reference")
+def run_reference(example_dir: Path, *, system: str = ".", points: int = 3000, **variant) -> dict:
+    """Stability and peak input sensitivity of a design variant on the exact sampled-data reference
+    (:func:`orchestrator.reference.timing_study.evaluate`: ADC at the sample, command held from the sample
+    plus the computation delay, continuous rotor and amplifier, no communication step). ``points``: linear
+    grid to the controller's Nyquist frequency before the peaks are refined."""
+    from orchestrator.master import load_system
+    from orchestrator.reference.timing_study import evaluate
+
+    path = Path(example_dir) / system
+    with load_system(path, overrides=variant_overrides(path, **variant)) as s:
+        r = evaluate(s, system, points=points)
+    out = {"spectral_radius": r.spectral_radius, "stable": r.stable, "least_damped_hz": r.least_damped_hz,
+           "least_damped_zeta": r.least_damped_zeta}
+    pole = f"least damped pole {r.least_damped_hz:.0f} Hz at damping {r.least_damped_zeta:+.4f}"
+    if not r.stable:
+        note = f"unstable: spectral radius {r.spectral_radius:.5f}; {pole}"
+        return {**out, "peak_max": None, "zone": "unstable", "notes": {"peak_max": note, "spectral_radius": note}}
+    k = int(np.argmax(r.peaks))
+    peaks = " / ".join(f"{p:.3g} at {f:.0f} Hz" for p, f in zip(r.peaks, r.peak_hz, strict=True))
+    note = f"DE / NDE {peaks}; zones {'/'.join(r.zones)}; {pole}"
+    return {**out, "peak": list(r.peaks), "peak_max": float(r.peaks[k]), "zone": r.zones[k],
+            "notes": {"peak_max": note, "spectral_radius": note}}
 
 
 # ------------------------------------------------------------------------------ continuous-time evidence
@@ -288,19 +381,20 @@ def _continuous_frf(sys, frequency_hz):
 
 
 def continuous_sensitivity(
-    example_dir: Path, *, system: str = ".", rotor: str = "rotor.toml", add_notch: dict | None = None, frequency_hz=None
+    example_dir: Path, *, system: str = ".", rotor: str = "rotor.toml", frequency_hz=None, **variant
 ):
     """``(frequency_hz, S (n_f, 2, 2), closed-loop poles [rad/s])`` of a design analysed as a continuous,
     delay-free loop: the law, amplifier gains and sensor gain of the system's analytic loop and the rotor
     model its FMU is built from, without sampling, ZOH or coupling delay. Input sensitivity
-    ``(I + K P)^-1``; default grid as the discrete analysis (to the controller's Nyquist frequency)."""
+    ``(I + K P)^-1``; default grid as the discrete analysis (to the controller's Nyquist frequency).
+    ``variant``: a design variant (module docstring)."""
     from fmus.rotor import load_linear_model
     from orchestrator.analysis.loop import frequency_grid
 
     example_dir = Path(example_dir)
-    loop = system_loop(example_dir / system)
+    loop = _variant_loop(example_dir, system, **variant)
     ctl, amp = loop.component(_law_component(loop)).parameters, loop.component("amplifier").parameters
-    law = json.loads(law_variant(ctl["law"], add_notch=add_notch) if add_notch else ctl["law"])
+    law = json.loads(ctl["law"])
     k_s = float(ctl["sensor_gain"])
     P = _continuous_plant(
         load_linear_model(example_dir / rotor),
@@ -317,18 +411,17 @@ def continuous_sensitivity(
 
 
 @runner("hmbtr_continuous")
-def run_continuous(
-    example_dir: Path, *, system: str = ".", rotor: str = "rotor.toml", add_notch: dict | None = None
-) -> dict:
+def run_continuous(example_dir: Path, *, system: str = ".", rotor: str = "rotor.toml", **variant) -> dict:
     """Stability and peak sensitivity of :func:`continuous_sensitivity` (evidence for the thesis' numbers,
     which behave like a continuous, delay-free design model; not the co-simulated loop)."""
     from orchestrator.iso14839 import sensitivity_report
 
-    f, S, poles = continuous_sensitivity(example_dir, system=system, rotor=rotor, add_notch=add_notch)
+    f, S, poles = continuous_sensitivity(example_dir, system=system, rotor=rotor, **variant)
     worst = poles[np.argmax(poles.real)]
     out = {"max_pole_real": float(worst.real), "stable": "stable" if worst.real < 0 else "unstable"}
     if worst.real >= 0:
-        return {**out, "peak_max": None, "peak": None}
+        note = f"unstable: pole {worst.real:+.1f} {worst.imag:+.0f}j rad/s"
+        return {**out, "peak_max": None, "peak": None, "notes": {"peak_max": note}}
     r = sensitivity_report(f, S, ["exc_DE_x", "exc_NDE_x"])
     return {
         **out,
@@ -336,4 +429,5 @@ def run_continuous(
         "peak_max": float(r.peak.max()),
         "peak_frequency_hz": r.peak_frequency_hz.tolist(),
         "zone": r.zone,
+        "notes": {"peak_max": _peak_note(r.channels, r.peak, r.peak_frequency_hz, r.zone)},
     }

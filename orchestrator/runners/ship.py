@@ -58,22 +58,56 @@ def _stats(result, t, settle_s: float) -> _Stats:
                   float(np.sqrt(np.mean(i**2))))
 
 
+def _is_native(fmu: Path) -> bool:
+    import zipfile
+
+    with zipfile.ZipFile(fmu) as z:
+        return b'generationTool="rotorcosim native"' in z.read("modelDescription.xml")
+
+
+def _with_native_controller(ssd: Path, law: str, sample_period: float, tmp: Path) -> Path:
+    """``ssd`` in a copy of its folder whose native controller FMU holds ``law`` at ``sample_period``.
+
+    A native controller carries its discrete designs, made at build time for the sample periods the example
+    files declare; the runner samples the laws at other periods (``step_s``), so it designs them here. A
+    pythonfmu controller designs any law at run time and is used as it is."""
+    import shutil
+
+    from fmus.native.controller import build_native_controller
+    from orchestrator.master import load_system
+
+    folder = ssd.parent if ssd.suffix == ".ssd" else ssd
+    fmu = folder / "resources" / "controller.fmu"
+    if not fmu.is_file() or not _is_native(fmu):
+        return ssd
+    with load_system(ssd, parameter_set=f"law_{law}") as system:
+        law_text = getattr(system.structure.parameters["controller"]["law"], "value", None)
+    copy = Path(shutil.copytree(folder, tmp / folder.name, ignore=shutil.ignore_patterns("experiments", "*.csv")))
+    build_native_controller(copy / "resources", laws=[(law_text, sample_period)], ssp_files=())
+    return copy / ssd.name if ssd.suffix == ".ssd" else copy
+
+
 def _run(ssd: Path, law: str, *, duration_s: float, step_s: float | None, inputs: dict):
     """Co-simulate ``law`` on ``ssd`` for ``duration_s`` at ``step_s`` (controller sampled at the same step) or the
     SSD's own step; ``inputs`` are constants or functions of the time array."""
+    import tempfile
+
     from orchestrator.master import load_system, simulate
 
     overrides = {"controller.sample_period": step_s} if step_s else None
-    system = load_system(ssd, parameter_set=f"law_{law}", overrides=overrides)
-    try:
-        h = step_s or system.structure.step_size
-        n = int(round(duration_s / h))
-        t = np.arange(n + 1) * h
-        res = simulate(system, stop_time=n * h, step_size=h, algorithm="gauss_seidel",
-                       inputs={k: (v(t) if callable(v) else np.full_like(t, v)) for k, v in inputs.items()},
-                       progress=True)
-    finally:
-        system.close()
+    with tempfile.TemporaryDirectory(prefix="rotorcosim_ship_") as tmp:
+        if step_s:
+            ssd = _with_native_controller(ssd, law, step_s, Path(tmp))
+        system = load_system(ssd, parameter_set=f"law_{law}", overrides=overrides)
+        try:
+            h = step_s or system.structure.step_size
+            n = int(round(duration_s / h))
+            t = np.arange(n + 1) * h
+            res = simulate(system, stop_time=n * h, step_size=h, algorithm="gauss_seidel",
+                           inputs={k: (v(t) if callable(v) else np.full_like(t, v)) for k, v in inputs.items()},
+                           progress=True)
+        finally:
+            system.close()
     if res.stopped_early:
         raise FmuStepError(res.stopped_early)
     return res, t, h
