@@ -50,6 +50,7 @@ __all__ = [
     "IncompleteDatasetWarning",
     "read_dataset",
     "write_dataset",
+    "write_timeseries_dataset",
 ]
 
 DATASET_KINDS = ("frf", "timeseries", "unbalance_response")
@@ -291,6 +292,70 @@ def write_dataset(
     doc = {
         "experiment": {
             "kind": kind,
+            "system": system,
+            "speed_rpm": float(speed_rpm),
+            "description": description,
+            "complete": bool(complete),
+            "reason": reason,
+        },
+        "channels": channels,
+    }
+    path = directory / "dataset.toml"
+    path.write_text(tomli_w.dumps(doc), encoding="utf-8")
+    return path
+
+
+def write_timeseries_dataset(
+    directory,
+    files,
+    *,
+    system: str = "",
+    description: str = "",
+    speed_rpm: float = 0.0,
+    units=None,
+    complete: bool = True,
+    reason: str = "",
+) -> Path:
+    """Write several time-series files (one per run of an experiment) as one ``kind = "timeseries"`` dataset.
+
+    Parameters
+    ----------
+    directory : path-like
+        Created if needed; existing files of the same names are overwritten.
+    files : sequence of (name, input, Mapping[str, ndarray])
+        Per file: its CSV name, the excited system input ('' if none; written as the channel's ``input``)
+        and the columns, ``"time_s"`` [s] first or not, then one (n,) array per connector.
+    system, description, speed_rpm : keyword-only
+        Copied into ``[experiment]``.
+    units : Mapping[str, str], keyword-only
+        Unit of each connector (missing ones are written as ""), as the channel's ``units`` table.
+    complete, reason : keyword-only
+        ``complete = false`` and why, for the records of an experiment that failed midway.
+
+    Returns
+    -------
+    Path
+        The ``dataset.toml`` written.
+    """
+    directory = Path(directory)
+    directory.mkdir(parents=True, exist_ok=True)
+    channels = []
+    for name, inp, columns in files:
+        if "time_s" not in columns:
+            raise DatasetError(f"{directory / name}: a time series needs a 'time_s' entry")
+        names = [k for k in columns if k != "time_s"]
+        data = np.column_stack([np.asarray(columns["time_s"], float), *(np.asarray(columns[k], float)
+                                                                      for k in names)])
+        # %.17g round-trips every float64 exactly (as repr does), at C speed for long records.
+        np.savetxt(directory / name, data, fmt="%.17g", delimiter=",", header=",".join(["time_s", *names]),
+                   comments="")
+        channel = {"file": name, "units": {k: _unit_of(units, k, "") for k in names}}
+        if inp:
+            channel = {"input": inp, **channel}
+        channels.append(channel)
+    doc = {
+        "experiment": {
+            "kind": "timeseries",
             "system": system,
             "speed_rpm": float(speed_rpm),
             "description": description,

@@ -26,6 +26,10 @@ def register(sub):
     p.add_argument("--workers", type=positive_int, default=None,
                    help="LocalCluster worker processes (default: cores)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument("--time-series", action="store_true",
+                   help="also write the raw records of every run as a time-series dataset in OUT/timeseries/ "
+                   "(one CSV per run: time_s, the inputs it drove, the outputs; readable by `calibrate --data "
+                   "OUT/timeseries`, see docs/experiments.md); refused above 2 GiB of records")
     p.set_defaults(func=run)
     return p
 
@@ -40,7 +44,8 @@ def run(args) -> dict:
     sim, algorithm = simulator_from_args(args)
     out = Path(args.out)
     result, dataset = identify(exp, sim, out, scheduler=args.scheduler, n_workers=args.workers,
-                               progress=not args.no_progress)
+                               progress=not args.no_progress, time_series=args.time_series,
+                               units=_connector_units(args.system) if args.time_series else None)
     plot = out / ("bode.png" if isinstance(result, FrfEstimate) else "unbalance.png")
     if isinstance(result, FrfEstimate):
         plot_frf(result, plot, title=f"{exp.system or Path(args.system).name}: {exp.kind} ({algorithm})")
@@ -48,7 +53,24 @@ def run(args) -> dict:
         plot_unbalance_response(result, plot, unit=exp.units or "m",
                                 title=f"{exp.system or Path(args.system).name}: run-up ({algorithm})")
     n = len(getattr(result, "frequency_hz", getattr(result, "speed_hz", ())))
-    return {"dataset": str(dataset), "plot": str(plot), "kind": exp.kind, "points": n,
-            "inputs": list(getattr(result, "inputs", ())), "outputs": list(result.outputs),
-            "algorithm": algorithm, "complete": True,
-            "summary": f"{exp.kind}: {n} points -> {dataset} (plot {plot})"}
+    payload = {"dataset": str(dataset), "plot": str(plot), "kind": exp.kind, "points": n,
+               "inputs": list(getattr(result, "inputs", ())), "outputs": list(result.outputs),
+               "algorithm": algorithm, "complete": True,
+               "summary": f"{exp.kind}: {n} points -> {dataset} (plot {plot})"}
+    if args.time_series:
+        from orchestrator.experiments.identify import TIME_SERIES_FOLDER
+
+        payload["time_series"] = str(out / TIME_SERIES_FOLDER / "dataset.toml")
+        payload["summary"] += f"; time series -> {payload['time_series']}"
+    return payload
+
+
+def _connector_units(system) -> dict[str, str]:
+    """{connector: unit} of the system's connectors (the units its records are in)."""
+    from orchestrator.ssp import read_ssp
+
+    structure = read_ssp(system)
+    try:
+        return {c.name: c.unit for c in structure.connectors if c.unit}
+    finally:
+        structure.cleanup()

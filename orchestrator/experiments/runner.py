@@ -23,6 +23,9 @@ from orchestrator.sweep import map_points, open_scheduler
 __all__ = [
     "ExperimentIncomplete",
     "run_experiment",
+    "run_experiment_with_records",
+    "record_bytes",
+    "MAX_RECORD_BYTES",
     "signals",
     "analyse",
     "plan",
@@ -48,6 +51,8 @@ class ExperimentIncomplete(ExperimentError):
     """
 
     dataset = None
+    records = ()  # run_experiment_with_records: the records of the runs that succeeded
+    time_series = None  # identify(time_series=True): the time-series dataset.toml written
 
     def __init__(self, message: str, partial):
         super().__init__(message)
@@ -171,21 +176,24 @@ def analyse(exp, time_series, *, step_size: float | None = None):
     return mod.combine(exp, runs, parts, h)
 
 
-def _execute(exp, sim, h, run):
-    """One run on a worker: excite, simulate, reduce; ``(part, settling)``.
+def _execute(exp, sim, h, run, keep_records=False):
+    """One run on a worker: excite, simulate, reduce; ``(part, settling, records)``.
 
     Failures come back as :class:`RunFailure`. A stepped-sine run that fails the settle check is run again
     with its settle time doubled while the experiment allows (``stepped_sine.extended``); ``settling`` then
     records the settle time used, the extensions and the last change; a multisine run its settle time
-    (``frequency_hz`` None) and whether it was periodic (None for the other kinds).
+    (``frequency_hz`` None) and whether it was periodic (None for the other kinds). ``records`` (only with
+    ``keep_records`` and a run that succeeded, else None) is ``(run, {connector: (run.n_steps + 1,)
+    ndarray})``: the inputs the run drove and the recorded outputs of its last simulation.
     """
     mod = _KIND_MODULES[exp.kind]
     extensions = 0
     while True:
+        inputs = mod.excite(exp, run, h)
         try:
-            series = sim(mod.excite(exp, run, h), step_size=h, n_steps=run.n_steps, outputs=list(exp.outputs))
+            series = sim(inputs, step_size=h, n_steps=run.n_steps, outputs=list(exp.outputs))
         except RotorcosimError as exc:
-            return RunFailure(run.index, f"{run.label}: {exc}"), None
+            return RunFailure(run.index, f"{run.label}: {exc}"), None, None
         try:
             part, change, settled = mod.reduce(exp, run, series, h), 0.0, True
         except NotSettled as exc:
@@ -198,11 +206,26 @@ def _execute(exp, sim, h, run):
             reason = str(exc) if not extensions else f"{exc} (after {extensions} settle extensions)"
             part, change, settled = RunFailure(run.index, reason), exc.change, False
         except RotorcosimError as exc:
-            return RunFailure(run.index, str(exc)), None
+            return RunFailure(run.index, str(exc)), None, None
+        records = None
+        if keep_records and not isinstance(part, RunFailure):
+            records = (run, {**{k: np.asarray(v, float) for k, v in inputs.items()},
+                             **{k: np.asarray(series[k], float) for k in exp.outputs}})
         if run.frequency_hz is None and exp.kind != "multisine":
-            return part, None
+            return part, None, records
         return part, {"input": run.input, "frequency_hz": run.frequency_hz, "settle_s": run.settle_steps * h,
-                      "extensions": extensions, "settled": settled, "last_change": change}
+                      "extensions": extensions, "settled": settled, "last_change": change}, records
+
+
+MAX_RECORD_BYTES = 2 * 2**30  # the records of every run are held by the client before they are written
+
+
+def record_bytes(exp, runs) -> int:
+    """Bytes the records of ``runs`` take as float64 on the client (time, driven inputs, outputs; planned
+    lengths, before any settle extension)."""
+    driven = len(exp.inputs) + 1 if exp.kind == "runup" else 1
+    width = 1 + driven + len(exp.outputs)
+    return 8 * width * sum(r.n_steps + 1 for r in runs)
 
 
 def run_experiment(
@@ -240,6 +263,35 @@ def run_experiment(
     ExperimentIncomplete
         Some runs failed; ``.partial`` holds what succeeded, marked incomplete.
     """
+    result, _ = _run(exp, sim, step_size=step_size, nyquist_hz=nyquist_hz, scheduler=scheduler,
+                     progress=progress, n_workers=n_workers, keep_records=False)
+    return result
+
+
+def run_experiment_with_records(exp, sim, **kw):
+    """:func:`run_experiment` (same keyword arguments) that also returns the raw records of the runs that
+    succeeded.
+
+    Returns
+    -------
+    (result, records)
+        ``records``: list of ``(Run, {connector: (run.n_steps + 1,) ndarray})`` in plan order, the values at
+        ``t_k = k * step_size``: every input the run drove and every output of the experiment.
+
+    Raises
+    ------
+    ExperimentError
+        As :func:`run_experiment`, and when the records of the planned runs would exceed
+        :data:`MAX_RECORD_BYTES` (refused before anything runs).
+    ExperimentIncomplete
+        Some runs failed; ``.partial`` as for :func:`run_experiment`, ``.records`` those of the runs that
+        succeeded.
+    """
+    return _run(exp, sim, keep_records=True, **kw)
+
+
+def _run(exp, sim, *, step_size=None, nyquist_hz=None, scheduler=None, progress=True, n_workers=None,
+         keep_records=False):
     h = _step_size(exp, step_size, sim)
     check_experiment(exp, step_size=h, nyquist_hz=nyquist_hz, simulator=sim)
     mod = _KIND_MODULES[exp.kind]
@@ -250,20 +302,30 @@ def run_experiment(
         planned = pool.submit(_plan_with_loop, mod, exp, sim, h)
         with open_scheduler(scheduler, n_runs, n_workers=n_workers) as where:
             runs = planned.result()
+            if keep_records and record_bytes(exp, runs) > MAX_RECORD_BYTES:
+                size = record_bytes(exp, runs) / 2**30
+                raise ExperimentError(
+                    f"{exp.source or 'experiment'}: the time series of its {len(runs)} runs would take "
+                    f"{size:.3g} GiB, above the {MAX_RECORD_BYTES / 2**30:g} GiB limit of --time-series; "
+                    "shorten the experiment (fewer runs, shorter settle or periods) or identify without it"
+                )
             outcomes = map_points(
-                partial(_execute, exp, sim, h),
+                partial(_execute, exp, sim, h, keep_records=keep_records),
                 runs,
                 scheduler=where,
                 progress=progress,
                 description=f"{exp.kind} runs",
                 bundles=getattr(sim, "bundles", ()),  # the system's folder travels to workers elsewhere
-                on_lost=lambda run, why: (RunFailure(run.index, f"{run.label}: {why}"), None),
+                on_lost=lambda run, why: (RunFailure(run.index, f"{run.label}: {why}"), None, None),
             )
-    parts = [part for part, _ in outcomes]
+    parts = [part for part, _, _ in outcomes]
+    records = [rec for _, _, rec in outcomes if rec is not None]
     result = mod.combine(exp, runs, parts, h)
-    settling = tuple(info for _, info in outcomes if info is not None)
+    settling = tuple(info for _, info, _ in outcomes if info is not None)
     if settling:
         result = replace(result, settling=settling)
     if not result.complete:
-        raise ExperimentIncomplete(f"{exp.source or 'experiment'}: incomplete: {result.reason}", result)
-    return result
+        exc = ExperimentIncomplete(f"{exp.source or 'experiment'}: incomplete: {result.reason}", result)
+        exc.records = records
+        raise exc
+    return result, records
