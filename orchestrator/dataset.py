@@ -289,20 +289,8 @@ def write_dataset(
         channels.append({"file": "timeseries.csv", "units": table})
     else:
         raise TypeError(f"cannot write a dataset from {type(result).__name__}")
-    doc = {
-        "experiment": {
-            "kind": kind,
-            "system": system,
-            "speed_rpm": float(speed_rpm),
-            "description": description,
-            "complete": bool(complete),
-            "reason": reason,
-        },
-        "channels": channels,
-    }
-    path = directory / "dataset.toml"
-    path.write_text(tomli_w.dumps(doc), encoding="utf-8")
-    return path
+    return _write_toml(directory, kind, channels, system=system, description=description, speed_rpm=speed_rpm,
+                       complete=complete, reason=reason)
 
 
 def write_timeseries_dataset(
@@ -346,16 +334,23 @@ def write_timeseries_dataset(
         names = [k for k in columns if k != "time_s"]
         data = np.column_stack([np.asarray(columns["time_s"], float), *(np.asarray(columns[k], float)
                                                                       for k in names)])
-        # %.17g round-trips every float64 exactly (as repr does), at C speed for long records.
+        # %.17g round-trips every float64 exactly (as repr does).
         np.savetxt(directory / name, data, fmt="%.17g", delimiter=",", header=",".join(["time_s", *names]),
                    comments="")
         channel = {"file": name, "units": {k: _unit_of(units, k, "") for k in names}}
         if inp:
             channel = {"input": inp, **channel}
         channels.append(channel)
+    return _write_toml(directory, "timeseries", channels, system=system, description=description,
+                       speed_rpm=speed_rpm, complete=complete, reason=reason)
+
+
+def _write_toml(directory: Path, kind: str, channels: list, *, system, description, speed_rpm, complete,
+                reason) -> Path:
+    """``directory/dataset.toml`` with the ``[experiment]`` table and the ``[[channels]]``; its path."""
     doc = {
         "experiment": {
-            "kind": "timeseries",
+            "kind": kind,
             "system": system,
             "speed_rpm": float(speed_rpm),
             "description": description,
