@@ -291,11 +291,17 @@ def settle_samples(model: TransientModel, frequency_hz: float, step_size: float,
         return 0
     else:
         lo, hi = 0, 1
+    return _first_settled(settled, lo, hi, max_samples, lambda hi: max(1, hi // 64))  # 1.5 % is close enough
+
+
+def _first_settled(settled, lo: int, hi: int, limit: int, resolution=lambda hi: 1) -> int:
+    """The shortest length that ``settled`` accepts, found by doubling ``hi`` (from the bracket
+    ``lo`` not settled, ``hi`` to test) up to ``limit`` and bisecting down to ``resolution(hi)``."""
     while not settled(hi):
-        if hi >= max_samples:
-            return max_samples
-        lo, hi = hi, min(2 * hi, max_samples)
-    while hi - lo > max(1, hi // 64):  # 1.5 % is as close as a settle time needs to be
+        if hi >= limit:
+            return limit
+        lo, hi = hi, min(2 * hi, limit)
+    while hi - lo > resolution(hi):
         mid = (lo + hi) // 2
         if settled(mid):
             hi = mid
@@ -401,15 +407,4 @@ def settle_periods(model: TransientModel, u_period: np.ndarray, bins: np.ndarray
 
     if settled(0):
         return 0
-    lo, hi = 0, 1
-    while not settled(hi):
-        if hi >= max_periods:
-            return max_periods
-        lo, hi = hi, min(2 * hi, max_periods)
-    while hi - lo > 1:
-        mid = (lo + hi) // 2
-        if settled(mid):
-            hi = mid
-        else:
-            lo = mid
-    return hi
+    return _first_settled(settled, 0, 1, max_periods)
