@@ -14,6 +14,10 @@ from pathlib import Path
 
 import pytest
 
+# Before any benchmark imports numpy: orchestrator limits BLAS to one thread, which works only before
+# numpy's OpenBLAS starts (tests/conftest.py does the same).
+import orchestrator  # noqa: F401, E402
+
 ROOT = Path(__file__).resolve().parents[1]
 
 

@@ -213,14 +213,18 @@ class PeriodicSystem:
         ss.periodic = self  # frequency_response() evaluates it from the lifted map, N times smaller
         return ss
 
-    def frequency_response(self, frequency_hz) -> np.ndarray:
+    def frequency_response(self, frequency_hz, *, direct: bool = False) -> np.ndarray:
         """Fundamental-harmonic FRF (n_f, n_out, n_in), from the lifted map (equal to the FRF of
         :meth:`averaged`, at the cost of the period's state dimension, not N times it).
+
+        ``direct=True`` solves the resolvent of ``M`` by LAPACK at every frequency instead of through its
+        :class:`Resolvent` decomposition (the reference for tests and benchmarks; same values to ~1e-12).
 
         With ``z = exp(i w h)`` the steady state is ``z_n = z^n p_{n mod N}``, ``z p_{j+1} = A_j p_j + B_j``,
         so ``p_0 = (z^N I - M)^-1 sum_j z^j M_{N<-j+1} B_j`` (``M`` the monodromy) and
         ``H = mean_j (C_j p_j + D_j)`` with ``p_j`` expanded back onto ``p_0``: small per-phase matrices
-        and one resolvent of ``M`` per frequency (diagonalized, or on its Schur form when defective).
+        and one resolvent of ``M`` per frequency (:class:`Resolvent`: diagonalized apart from the nilpotent
+        block of the delay registers).
         """
         N = self.period
         z = np.exp(1j * 2 * np.pi * np.atleast_1d(np.asarray(frequency_hz, dtype=float)) * self.dt)
@@ -248,34 +252,27 @@ class PeriodicSystem:
         zs = [z ** -j for j in range(N)]
         zb = [z ** j for j in range(N)]
         # Balance first (M = S Mb S^-1, S diagonal): the rotor's states span many orders of magnitude and
-        # an unbalanced Schur form loses digits in the resolvent.
+        # a resolvent in an unbalanced basis loses digits.
         from scipy.linalg import matrix_balance
 
         M, (scale, _) = matrix_balance(M, permute=False, separate=True)
         K = [k * scale[None, :] for k in K]
         tail = [t / scale[:, None] for t in tail]
-        lam, V = np.linalg.eig(M)
-        try:
-            Vinv = np.linalg.inv(V)
-            ok = np.linalg.cond(V) < 1e8
-        except np.linalg.LinAlgError:
-            ok = False
-        if ok:
-            cv = sum(zs[j][:, None, None] * (K[j] @ V)[None] for j in range(N)) / N
-            wb = sum(zb[j][:, None, None] * (Vinv @ tail[j])[None] for j in range(N))
-            g = 1.0 / (z[:, None] ** N - lam[None, :])
-            return cv @ (g[:, :, None] * wb) + d
-        from scipy.linalg import schur
-
-        T, U = schur(M.astype(complex), output="complex")
-        cv = sum(zs[j][:, None, None] * (K[j] @ U)[None] for j in range(N)) / N
-        rhs = sum(zb[j][:, None, None] * (U.conj().T @ tail[j])[None] for j in range(N))
-        w = z ** N
-        y = np.zeros_like(rhs)
-        for i in range(nz - 1, -1, -1):  # back substitution on (w I - T) y = rhs, all frequencies at once
-            r = rhs[:, i, :] + np.einsum("k,fkm->fm", T[i, i + 1:], y[:, i + 1:, :])
-            y[:, i, :] = r / (w - T[i, i])[:, None]
-        return cv @ y + d
+        res = Resolvent(M, direct=direct)
+        KW = [k @ res.W for k in K]
+        WT = [res.Winv @ t for t in tail]
+        cv = sum(zs[j][:, None, None] * KW[j][None] for j in range(N)) / N
+        wb = sum(zb[j][:, None, None] * WT[j][None] for j in range(N))
+        H = res.apply(z ** N, cv, wb) + d
+        if not direct:
+            # The decomposition against the direct solve at three lines (cheap at the period's state size);
+            # should it ever lose digits (an ill-conditioned decoupling), solve directly.
+            probe = np.unique(np.linspace(0, len(z) - 1, 3).astype(int))
+            exact = Resolvent(M, direct=True)
+            ref = exact.apply(z[probe] ** N, cv[probe] @ res.Winv, res.W @ wb[probe]) + d[probe]
+            if np.abs(H[probe] - ref).max() > 1e-7 * max(np.abs(ref).max(), 1e-300):
+                return self.frequency_response(frequency_hz, direct=True)
+        return H
 
     def monodromy(self) -> np.ndarray:
         """``A_{N-1} ... A_1 A_0``: the state map over one period ``N h`` from phase 0."""
@@ -362,34 +359,131 @@ def frequency_response(sys: control.StateSpace, frequency_hz: np.ndarray) -> np.
     return _frf_matrices(A, B, C, D, z)
 
 
+def direct_frf(A, B, C, D, z) -> np.ndarray:
+    """``C (z I - A)^-1 B + D`` by one LAPACK solve per ``z`` (the reference); (n_z, p, m) complex."""
+    A, B, C, D = (np.asarray(m) for m in (A, B, C, D))
+    z = np.atleast_1d(np.asarray(z, dtype=complex))
+    step = max(1, int(4e6 // max(A.shape[0] ** 2, 1)))  # chunks of at most ~64 MB of (n, n) complex matrices
+    out = []
+    for k in range(0, len(z), step):
+        Mz = z[k:k + step, None, None] * np.eye(A.shape[0]) - A
+        X = np.linalg.solve(Mz, np.broadcast_to(B.astype(complex), (len(Mz), *B.shape)))
+        out.append(C @ X + D)
+    return np.concatenate(out) if out else np.zeros((0, *D.shape), complex)
+
+
+class Resolvent:
+    """``(w I - M)^-1`` at many ``w`` from one decomposition of ``M`` (n, n).
+
+    A sampled component's delay and hold registers give ``M`` a block of exactly zero eigenvalues with
+    Jordan chains (28-32 of 61 for the HMBTR loop at h = Ts/4): ``M`` is defective and an eigenvector basis
+    of the whole of it is singular. So ``M`` is split on a sorted complex Schur form into the part with
+    ``|lambda| > ZERO_TOL * max(1, ||M||_1)`` (``T11``, diagonalized) and the rest (``T22``, kept as a small
+    triangular block), decoupled by the Sylvester equation ``T11 X - X T22 = -T12`` (their spectra are
+    disjoint). Then, with ``M = W diag(lambda, T22) W^-1``, ::
+
+        L (w I - M)^-1 R = (L W)_1 diag(1 / (w - lambda)) (W^-1 R)_1 + (L W)_2 (w I - T22)^-1 (W^-1 R)_2
+
+    costs one small batched solve of the size of the zero block per ``w`` instead of one of size ``n``.
+
+    Attributes
+    ----------
+    W, Winv : (n, n) complex ndarray
+        The basis and its inverse.
+    lam : (k,) complex ndarray
+        The diagonalized eigenvalues.
+    T22 : (n - k, n - k) complex ndarray
+        The deflated (near-zero) block.
+    diagonalized : bool
+        False when the non-zero part's eigenvector basis is too ill-conditioned (cond > 1e8: a defective
+        non-zero eigenvalue); then nothing is diagonalized and ``T22`` is the whole triangular Schur factor
+        (still exact, one batched triangular-sized solve per ``w``).
+    """
+
+    ZERO_TOL = 1e-8
+
+    def __init__(self, M: np.ndarray, *, direct: bool = False):
+        from scipy.linalg import schur, solve_sylvester
+
+        n = M.shape[0]
+        if direct:  # the reference: no decomposition, one LAPACK solve of size n per w
+            self.W = self.Winv = np.eye(n)
+            self.lam, self.T22, self.k, self.diagonalized, self._powers = np.zeros(0), M, 0, False, None
+            return
+        tol = self.ZERO_TOL * max(1.0, float(np.abs(M).sum(axis=0).max(initial=0.0)))
+        T, Z, k = schur(np.asarray(M, dtype=complex), output="complex", sort=lambda x: abs(x) > tol)
+        T11, T12, T22 = T[:k, :k], T[:k, k:], T[k:, k:]
+        X = solve_sylvester(T11, -T22, -T12) if 0 < k < n else np.zeros((k, n - k), complex)
+        lam, V1 = np.linalg.eig(T11)
+        try:
+            V1inv = np.linalg.inv(V1)
+            self.diagonalized = bool(np.linalg.cond(V1) < 1e8) if k else True
+        except np.linalg.LinAlgError:
+            self.diagonalized = False
+        if not self.diagonalized:
+            # A defective non-zero eigenvalue: no diagonal part; the whole triangular T is solved per w.
+            T22, k, X, lam = T, 0, np.zeros((0, n), complex), lam[:0]
+            V1 = V1inv = np.zeros((0, 0), complex)
+        # W = Z [[V1, X], [0, I]]; W^-1 = [[V1^-1, -V1^-1 X], [0, I]] Z^H
+        S = np.eye(n, dtype=complex)
+        S[:k, :k], S[:k, k:] = V1, X
+        Sinv = np.eye(n, dtype=complex)
+        Sinv[:k, :k], Sinv[:k, k:] = V1inv, -V1inv @ X
+        self.W, self.Winv = Z @ S, Sinv @ Z.conj().T
+        self.lam, self.T22, self.k = lam, T22, k
+        # The delay registers' block is nilpotent (T22^q = 0 for q of the longest register chain, 3 for
+        # HMBTR): its resolvent is then a short polynomial in 1/w, exact, with no solve per w.
+        self._powers = None
+        if self.diagonalized and k < n:
+            powers, P = [], np.eye(n - k, dtype=complex)
+            while len(powers) <= n - k and np.abs(P).max() > 1e-15 * max(1.0, np.abs(T22).max()):
+                powers.append(P)
+                P = P @ T22
+            if len(powers) <= n - k:
+                self._powers = powers
+
+    def apply(self, w: np.ndarray, LW: np.ndarray, WR: np.ndarray) -> np.ndarray:
+        """``L (w I - M)^-1 R`` for every ``w`` (n_w,), given ``LW = L W`` ((n_w,) p, n) and ``WR = W^-1 R``
+        ((n_w,) n, m) in this basis (a leading frequency axis where they depend on ``w``); (n_w, p, m)."""
+        k = self.k
+        w = np.asarray(w, dtype=complex)
+        LW = np.broadcast_to(LW, (len(w), *np.shape(LW)[-2:]))
+        WR = np.broadcast_to(WR, (len(w), *np.shape(WR)[-2:]))
+        # einsum rather than stacked matmul: numpy's matmul leaves BLAS for broadcast (stride-0) stacks
+        g = 1.0 / (w[:, None] - self.lam[None, :])
+        out = np.einsum("fpi,fi,fim->fpm", LW[:, :, :k], g, WR[:, :k, :])
+        if k == len(self.W):
+            return out
+        L2, R2 = LW[:, :, k:], WR[:, k:, :]
+        if self._powers is not None:
+            # nilpotent block: (w I - T22)^-1 = sum_q T22^q / w^(q+1), a finite sum
+            G = sum((w ** -(q + 1))[:, None, None] * (L2 @ P) for q, P in enumerate(self._powers))
+            return out + np.einsum("fpr,frm->fpm", G, R2)
+        blk = w[:, None, None] * np.eye(len(self.T22)) - self.T22
+        return out + np.einsum("fpr,frm->fpm", L2, np.linalg.solve(blk, np.ascontiguousarray(R2)))
+
+
 def _frf_matrices(A, B, C, D, z) -> np.ndarray:
     """``C (z I - A)^-1 B + D`` for every ``z``; (n_z, p, m).
 
-    Calibration evaluates this thousands of times, so it diagonalizes ``A`` once (``C V diag(1/(z - lam))
-    V^-1 B``) and checks the result against a direct solve at three frequencies; if the eigenvector basis
-    is too ill-conditioned for that (defective ``A``: the shift registers of sampled components have
-    repeated zero poles) it falls back to one batched LAPACK solve over all frequencies.
+    Calibration evaluates this thousands of times, so ``A`` (balanced) is decomposed once
+    (:class:`Resolvent`: diagonalized apart from its block of zero eigenvalues) and the result is checked
+    against the direct solve at three frequencies; should that check ever fail, it falls back to one
+    batched LAPACK solve over all frequencies (:func:`direct_frf`).
     """
-    def direct(zz):
-        # in chunks of at most ~64 MB of (n, n) complex matrices
-        step = max(1, int(4e6 // max(A.shape[0] ** 2, 1)))
-        out = []
-        for k in range(0, len(zz), step):
-            M = zz[k:k + step, None, None] * np.eye(A.shape[0]) - A
-            X = np.linalg.solve(M, np.broadcast_to(B.astype(complex), (len(M), *B.shape)))
-            out.append(C @ X + D)
-        return np.concatenate(out) if out else np.zeros((0, *D.shape), complex)
+    from scipy.linalg import matrix_balance
 
-    lam, V = np.linalg.eig(A)
-    try:
-        WB = np.linalg.solve(V, B)
-    except np.linalg.LinAlgError:
-        return direct(z)
-    H = ((C @ V)[None, :, :] / (z[:, None, None] - lam[None, None, :])) @ WB + D
+    A, B, C, D = (np.asarray(m) for m in (A, B, C, D))
+    z = np.asarray(z, dtype=complex)
+    if A.shape[0] == 0:
+        return np.broadcast_to(D.astype(complex), (len(z), *D.shape)).copy()
+    Ab, (scale, _) = matrix_balance(A, permute=False, separate=True)
+    res = Resolvent(Ab)
+    H = res.apply(z, (C * scale[None, :]) @ res.W, res.Winv @ (B / scale[:, None])) + D
     probe = np.unique(np.linspace(0, len(z) - 1, 3).astype(int))
-    ref = direct(z[probe])
+    ref = direct_frf(A, B, C, D, z[probe])
     if np.abs(H[probe] - ref).max() > 1e-7 * max(np.abs(ref).max(), 1e-300):
-        return direct(z)
+        return direct_frf(A, B, C, D, z)
     return H
 
 

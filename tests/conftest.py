@@ -7,6 +7,12 @@ from pathlib import Path
 
 import pytest
 
+# First, before any test module imports numpy: orchestrator sets one BLAS thread (orchestrator/__init__.py),
+# which works only before numpy's OpenBLAS starts. Imported later (after `import numpy` in a test helper),
+# numpy's BLAS keeps 2 threads, and on a loaded 2-core machine a 61x61 complex matmul then takes ~70 ms
+# instead of ~0.1 ms.
+import orchestrator  # noqa: F401, E402
+
 ROOT = Path(__file__).resolve().parents[1]
 
 

@@ -27,7 +27,6 @@ import numpy as np
 from orchestrator.linear_system import (
     DiscreteComponent,
     LinearConnection,
-    frequency_response,
     interconnect_gauss_seidel,
     interconnect_jacobi,
 )
@@ -177,7 +176,9 @@ class LoopSpec:
 
     def frf(self, frequency_hz: np.ndarray, channels: list[tuple[str, str]]) -> np.ndarray:
         """FRF of the loop for ``channels`` = [(system input, system output)]. Returns (n_f, n_ch)."""
-        sys = self.state_space()
-        h = frequency_response(sys, frequency_hz)
-        ins, outs = list(sys.input_labels), list(sys.output_labels)
+        # From the periodic system directly (its lifted FRF equals the average's, :mod:`linear_system`),
+        # without realizing the N-times larger average on every call of a fit.
+        psys = self.periodic_system()
+        h = psys.frequency_response(np.asarray(frequency_hz, dtype=float))
+        ins, outs = list(psys.inputs), list(psys.outputs)
         return np.stack([h[:, outs.index(o), ins.index(i)] for i, o in channels], axis=1)

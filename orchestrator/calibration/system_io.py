@@ -67,22 +67,32 @@ def frf_data_from_dataset(dataset, *, step_size: float) -> FrfData:
     return FrfData(f, np.stack(H, axis=1), np.stack(coh, axis=1), tuple(chans))
 
 
-def frf_data_from_timeseries(dataset, *, step_size: float, inputs, outputs, segments: int = 8) -> FrfData:
-    """H1 FRFs (and coherence) of a time-series dataset, one excited input per file.
+def frf_data_from_timeseries(dataset, *, step_size: float, inputs, outputs, segments: int = 8,
+                             period: int = 1) -> tuple[FrfData, int]:
+    """Fundamental-harmonic FRFs (and their coherence) of a time-series dataset, one excited input per file,
+    and the number of averages behind them.
 
     Each file (channel) must hold ``time_s``, one system input that carries the excitation (the channel's
-    ``input``, or the only system input column that varies) and the system outputs. The H1 estimate uses Welch
-    averaging over ``segments`` Hann segments (scipy.signal), on the bins below the Nyquist frequency of the
-    model's communication step; the sample period must equal that step.
+    ``input``, or the only system input column that varies) and the system outputs; its first sample is a
+    step of phase 0 of the loop's period (a co-simulation's record from its start). The estimate
+    (:func:`orchestrator.calibration.harmonic_h1.harmonic_h1`) averages ``2 segments - 1`` half-overlapping
+    Hann segments and, for a loop that is ``period``-periodic at the record rate (a sampled controller at
+    ``h = Ts / period``), takes the input at the frequencies the controller's sampling folds onto each line
+    as further regressors, so that it estimates the fundamental harmonic the analytic model computes; lines
+    below the Nyquist frequency of the model's communication step, which the sample period must equal.
+    A file whose input repeats exactly (a multisine of ``identify --time-series``; at least 3 periods) is
+    instead taken over whole periods after the transient, on the lines it excites
+    (:func:`~orchestrator.calibration.harmonic_h1.periodic_h1`); the averages are then its periods, else the
+    Welch segments' effective number (``(2 segments - 1) / (1 + 2 * 0.167^2)``, Welch 1967).
 
     Raises
     ------
     DatasetError
         Wrong sample period, no or several excited inputs in a file, files on different grids.
     """
-    from orchestrator.frf import h1_estimate
+    from orchestrator.calibration.harmonic_h1 import harmonic_h1, input_period, periodic_h1, segment_length
 
-    H, coh, chans, grid = [], [], [], None
+    H, coh, chans, grid, averages = [], [], [], None, []
     for c in dataset.channels:
         file = Path(dataset.path) / c.file
         dt = np.diff(c.time_s)
@@ -93,42 +103,55 @@ def frf_data_from_timeseries(dataset, *, step_size: float, inputs, outputs, segm
         if len(excited) != 1:
             raise DatasetError(f"{file}: needs exactly one excited system input per file, found {excited or 'none'}")
         u = c.columns[excited[0]]
-        nper = max(16, len(u) // segments)
+        P = input_period(u, period)
+        if P is None:
+            nper = segment_length(len(u), segments, period)
+            if len(u) < nper or (len(u) - nper) // (nper // 2) + 1 <= period:
+                raise DatasetError(f"{file}: column time_s: {len(u)} samples are too few for {segments} "
+                                   f"segments of a loop of period {period} steps")
+            averages.append(int((2 * segments - 1) / (1 + 2 * 0.167 ** 2)))
         for out in outputs:
             if out not in c.columns:
                 continue
-            f, h, g = h1_estimate(u, c.columns[out], fs=1.0 / step_size, nperseg=nper)
-            keep = (f > 0) & (f < 0.5 / step_size)
+            if P is None:
+                f, h, g = harmonic_h1(u, c.columns[out], fs=1.0 / step_size, nperseg=nper, period=period)
+            else:
+                f, h, g, k = periodic_h1(u, c.columns[out], fs=1.0 / step_size, input_period=P, period=period)
+                averages.append(k)
             if grid is None:
-                grid = f[keep]
-            elif grid.shape != f[keep].shape or not np.allclose(grid, f[keep]):
-                raise DatasetError(f"{file}: column time_s: record length differs from the other files'")
-            H.append(h[keep])
-            coh.append(g[keep])
+                grid = f
+            elif grid.shape != f.shape or not np.allclose(grid, f):
+                raise DatasetError(f"{file}: column time_s: its lines (record length, or excitation period and "
+                                   "lines) differ from the other files'")
+            H.append(h)
+            coh.append(g)
             chans.append((excited[0], out))
     if not chans:
         raise DatasetError(f"{dataset.path}: no system output column in any file")
-    return FrfData(grid, np.stack(H, axis=1), np.stack(coh, axis=1), tuple(chans))
+    if len(grid) < MIN_POINTS:
+        raise DatasetError(f"{dataset.path}: {len(grid)} usable lines, calibration needs >= {MIN_POINTS}")
+    return FrfData(grid, np.stack(H, axis=1), np.stack(coh, axis=1), tuple(chans)), min(averages)
 
 
 def timeseries_residual(spec: LoopSpec, dataset, *, step_size: float, inputs, outputs) -> dict:
     """Time-domain residual of ``spec`` against each file: RMS and its spectrum per output.
 
-    The model is driven with the file's measured system inputs (the analytic loop, from rest). Returns
+    The model is the loop's exact time response (:meth:`LoopSpec.periodic_system`, the h-rate periodic
+    model, equal to the co-simulation to rounding; from rest, the first sample a step of phase 0) driven
+    with the file's measured system inputs. Returns
     ``{file: {output: {"rms": float, "relative_rms": float, "frequency_hz": ..., "psd": ...}}}``.
     """
-    import control
     from scipy import signal
 
-    ss = spec.state_space()
-    ins, outs = list(ss.input_labels), list(ss.output_labels)
+    psys = spec.periodic_system()
+    ins, outs = list(psys.inputs), list(psys.outputs)
     result = {}
     for c in dataset.channels:
         U = np.zeros((len(ins), len(c.time_s)))
         for name in inputs:
             if name in c.columns and name in ins:
                 U[ins.index(name)] = c.columns[name]
-        _, Y = control.forced_response(ss, T=np.arange(len(c.time_s)) * step_size, U=U)
+        Y = psys.simulate(U)
         per = {}
         for out in outputs:
             if out in c.columns and out in outs:

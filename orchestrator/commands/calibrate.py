@@ -80,19 +80,27 @@ def run(args) -> dict:
             raise DefinitionError(args.system, "--step", "the system declares no step size; give --step")
         dataset = read_dataset(args.data, known_inputs=system.inputs, known_outputs=system.outputs,
                                expected_units=_units(system), min_points=8)
+        spec = loop_from_system(system, step_size=step, algorithm=algorithm)
         if dataset.kind == "timeseries":
-            data = frf_data_from_timeseries(dataset, step_size=step, inputs=system.inputs,
-                                            outputs=system.outputs, segments=TIMESERIES_SEGMENTS)
+            # The loop's period at the record rate (h = Ts / N with a sampled controller): the estimate
+            # takes the input at the N - 1 folded frequencies of each line as regressors (harmonic_h1).
+            period = spec.periodic_system().period
+            data, n_eff = frf_data_from_timeseries(dataset, step_size=step, inputs=system.inputs,
+                                                   outputs=system.outputs, segments=TIMESERIES_SEGMENTS,
+                                                   period=period)
         else:
             data = frf_data_from_dataset(dataset, step_size=step)
-        spec = loop_from_system(system, step_size=step, algorithm=algorithm)
         from orchestrator.calibration.noise import from_dataset
 
         if dataset.kind == "timeseries":
-            # H1 from Welch averaging: the coherence and the number of averages give each line's variance.
-            # 2 S - 1 Hann segments at 50 % overlap are worth (2 S - 1) / (1 + 2 * 0.167^2) independent ones
-            # (Welch 1967: the overlap correlation of the Hann window is 0.167).
-            n_eff = int((2 * TIMESERIES_SEGMENTS - 1) / (1 + 2 * 0.167 ** 2))
+            # The (equivalent) coherence and the number of averages (Welch segments' effective number, or
+            # the periods of a periodic excitation) give each line's variance.
+            noise = from_dataset(data, averages=n_eff, noise_relative=dataset.noise_relative,
+                                 file=str(Path(dataset.path) / "dataset.toml"))
+            # Above the loop's bandwidth the response drowns in the output noise: ln H of such lines is far
+            # from Gaussian and, hundreds of them, they would outweigh the informative ones in the fits. The
+            # band ends at the last line that some channel resolves.
+            data = _resolved_band(data, noise)
             noise = from_dataset(data, averages=n_eff, noise_relative=dataset.noise_relative,
                                  file=str(Path(dataset.path) / "dataset.toml"))
         else:
@@ -151,6 +159,22 @@ def run(args) -> dict:
     return _payload(result, out, augmented, error_reloaded, extra)
 
 
+def _resolved_band(data, noise):
+    """``data`` up to its last line that some channel resolves (:attr:`NoiseFloor.resolved`), at least 8
+    lines; unchanged without a floor."""
+    import numpy as np
+
+    from orchestrator.calibration.residual import FrfData
+
+    if noise is None:
+        return data
+    rows = np.flatnonzero(noise.resolved.any(axis=1))
+    last = max(int(rows[-1]) + 1 if rows.size else 0, 8)
+    if last >= len(data.frequency_hz):
+        return data
+    return FrfData(data.frequency_hz[:last], data.H[:last], data.coherence[:last], data.channels)
+
+
 def _note(result, data_path) -> str:
     names = ", ".join(f"{e.fit.candidate} at {e.fit.target}" for e in result.effects)
     return f"rotorcosim calibrate against {data_path}: {names}"
@@ -196,8 +220,8 @@ def _verify(args, system_dir, data, out: Path, algorithm: str) -> float:
 class _TimeDomainCheck:
     """The time-series path's extra test: an effect is accepted only if the time-domain residual falls.
 
-    The residual is the relative RMS over every file and output of the measured outputs minus the analytic
-    loop driven by the measured inputs (:func:`orchestrator.calibration.system_io.timeseries_residual`).
+    The residual is the relative RMS over every file and output of the measured outputs minus the loop's
+    exact time response to the measured inputs (:func:`orchestrator.calibration.system_io.timeseries_residual`).
     """
 
     def __init__(self, dataset, step, inputs, outputs):

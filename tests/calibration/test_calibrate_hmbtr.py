@@ -142,21 +142,26 @@ def test_thesis_case_housing_modes_and_measured_kx_from_cosimulated_multisine(hm
     assert "housing_mode" in report and "actuator_stiffness" in report
 
 
-def test_timeseries_dataset_with_a_housing_mode_says_what_it_cannot_explain(hmbtr, tmp_path, capsys):
-    """Time series (one excited input per file, random excitation, output noise): H1 FRFs feed the same
-    calibration; the report gains the time-domain residual and its spectrum.
-
-    KNOWN REGRESSION (issue 12 note, 2026-12-17): since the example runs at h = Ts/4 the loop is periodic at
-    the record rate and the H1 estimate of random-excitation records no longer matches the model's
-    fundamental-harmonic FRF (error 5.4 before any fit, largest at 337-1328 Hz), so the 150 Hz housing is
-    not found. What must hold meanwhile: nothing is invented, and the verdict says a residual is left."""
+def test_timeseries_dataset_with_a_housing_mode_finds_it_at_the_nde_bearing(hmbtr, tmp_path, capsys):
+    """Time series (one excited input per file, random excitation, output noise) of the loop at h = Ts/4,
+    periodic at the record rate: the fundamental-harmonic H1 (the controller's folded frequencies as extra
+    regressors) feeds the same calibration; the 150 Hz / 5 kg housing under the NDE bearing must be found,
+    and the time-domain residual against the exact periodic model must fall to the output noise."""
     from _truth import timeseries_dataset
 
     truth = {"rotor.pedestal.AMB_NDE.mass": 5.0, "rotor.pedestal.AMB_NDE.frequency_hz": 150.0,
              "rotor.pedestal.AMB_NDE.damping_ratio": 0.04}
     data = timeseries_dataset(hmbtr, tmp_path / "data", truth, n=2 ** 15, seed=7)
     r = _calibrate(hmbtr, data, tmp_path / "cal", capsys)
-    assert r["effects"] == []
-    assert r["verdict"].startswith("partly explained")
+    first = r["effects"][0]
+    assert first["type"] == "housing_mode" and "AMB_NDE" in first["target"], [e["type"] for e in r["effects"]]
+    assert_allclose(first["parameters"]["frequency_hz"], 150.0, rtol=0.10)
+    assert_allclose(first["parameters"]["mass"], 5.0, rtol=0.10)
+    assert r["error_after"] <= 0.3 * r["error_before"]
+    assert r["verdict"].startswith("explained to the noise floor"), r["verdict"]
+    td = r["time_domain_residual"]
+    # 1e-5 V of output noise on ~5e-4 V of response: a relative RMS of ~0.02 is the noise itself.
+    assert td["relative_rms_after"] <= 0.3 * td["relative_rms_before"]
+    assert td["relative_rms_after"] < 0.03
     report = (tmp_path / "cal" / "report.md").read_text()
     assert "Time-domain residual" in report and (tmp_path / "cal" / "residual_spectrum.png").is_file()

@@ -146,7 +146,10 @@ def test_clean_time_series_gives_no_effect_and_reports_the_time_domain_residual(
     """Random-excitation records of the nominal loop with 1 % output noise (poor coherence near Nyquist)."""
     from _truth import timeseries_dataset
 
-    data = timeseries_dataset(hmbtr, tmp_path / "data", {}, n=2 ** 14, seed=11)
+    # 2^15 samples: 4.9 Hz lines. At 2^14 (9.8 Hz lines) the estimate leaves 1.9 x the floor at 908-977 Hz
+    # on exc_DE_x->y_DE_x, where the fundamental FRF is smooth: a bias of the short segments (presumably the
+    # folded response, from near 5 kHz - 940 Hz, varying faster than those lines resolve), not noise.
+    data = timeseries_dataset(hmbtr, tmp_path / "data", {}, n=2 ** 15, seed=11)
     r = _calibrate(hmbtr, data, tmp_path / "cal", capsys)
     assert r["effects"] == [] and r["verdict"].startswith("no effect found"), r["verdict"]
     td = r["time_domain_residual"]
