@@ -129,19 +129,22 @@ def test_master_reports_the_fmus_reason_for_a_failed_instantiation(systems, tmp_
     assert "missing or unreadable resources folder" in lines[0]
 
 
-def test_build_fmus_cli_has_native(monkeypatch, tmp_path):
-    """``rotorcosim build-fmus --native`` reaches build_all(native=True) and install_fmus(native=True)."""
+@pytest.mark.parametrize(("flags", "native"), [((), True), (("--native",), True), (("--python",), False)])
+def test_build_fmus_cli_builds_native_by_default(monkeypatch, tmp_path, flags, native):
+    """``rotorcosim build-fmus`` (and ``--native``) reach build_all(native=True) and install_fmus(native=True);
+    ``--python`` builds pythonfmu."""
     import fmus.build
     import orchestrator.examples
     from orchestrator.cli import main
 
     seen = {}
-    monkeypatch.setattr(fmus.build, "build_all", lambda out, rotors=(), native=False: seen.update(build=native) or [])
+    monkeypatch.setattr(fmus.build, "build_all",
+                        lambda out, rotors=(), native=False, **kw: seen.update(build=native) or [])
     monkeypatch.setattr(orchestrator.examples, "install_fmus",
                         lambda b, e, native=False: seen.update(install=native) or [])
     (tmp_path / "examples").mkdir()
-    assert main(["build-fmus", "--native", "--out", str(tmp_path / "b"), "--examples", str(tmp_path / "examples")]) == 0
-    assert seen == {"build": True, "install": True}
+    assert main(["build-fmus", *flags, "--out", str(tmp_path / "b"), "--examples", str(tmp_path / "examples")]) == 0
+    assert seen == {"build": native, "install": native}
 
 
 def test_install_fmus_keeps_the_python_rotor_where_the_base_rotates(monkeypatch, tmp_path):
