@@ -23,12 +23,12 @@ X0 = 2e-6  # initial DE displacement [m]; small enough that no current limit is 
 
 
 class _Fmu:
-    def __init__(self, path, name, start=None):
+    def __init__(self, path, name, where, start=None):
         md = read_model_description(str(path))
         self.vr = {v.name: v.valueReference for v in md.modelVariables}
         self.s = FMU2Slave(
             guid=md.guid,
-            unzipDirectory=extract(str(path)),
+            unzipDirectory=extract(str(path), unzipdir=str(where / name)),  # the test's tmp_path
             modelIdentifier=md.coSimulation.modelIdentifier,
             instanceName=name,
         )
@@ -56,16 +56,16 @@ class _Fmu:
 
 
 @pytest.mark.parametrize("n_sub", [1, 4])
-def test_gauss_seidel_coupling_equals_the_discrete_closed_loop(built_fmus, rotor_model, n_sub):
+def test_gauss_seidel_coupling_equals_the_discrete_closed_loop(built_fmus, rotor_model, n_sub, tmp_path):
     """Controller first (the sampled-data convention), then amplifier, then rotor, at h = Ts / n_sub."""
     # Bidirectional coil currents so that the loop stays linear (no clipping at zero coil current).
     amp_p = AmplifierParameters(force_law="linear", coil_current_min=-3.75)
     ctl_p = ControllerParameters(quantization=False)
     h = TS / n_sub
     n_steps = N * n_sub if n_sub == 1 else 2 * N
-    rotor = _Fmu(built_fmus["rotor"], "rotor", {"initial.AMB_DE.x": X0})
-    ctl = _Fmu(built_fmus["controller"], "ctl", {"quantization": False})
-    amp = _Fmu(built_fmus["amplifier"], "amp", {"force_law": "linear", "coil_current_min": -3.75})
+    rotor = _Fmu(built_fmus["rotor"], "rotor", tmp_path, {"initial.AMB_DE.x": X0})
+    ctl = _Fmu(built_fmus["controller"], "ctl", tmp_path, {"quantization": False})
+    amp = _Fmu(built_fmus["amplifier"], "amp", tmp_path, {"force_law": "linear", "coil_current_min": -3.75})
     x_names, f_names = ["AMB_DE.x", "AMB_NDE.x"], ["AMB_DE.Fx", "AMB_NDE.Fx"]
     cosim = []
     for k in range(n_steps):

@@ -70,11 +70,13 @@ def _user_system(folder):
     return folder
 
 
-def _initializes(fmu, start_values) -> bool:
-    from fmpy import simulate_fmu
+def _initializes(fmu, start_values, where) -> bool:
+    from fmpy import extract, simulate_fmu
 
+    # Unpacked into the test's folder: simulate_fmu leaves its own temporary copy behind when it raises.
+    unzipped = extract(str(fmu), unzipdir=str(where))
     try:
-        simulate_fmu(str(fmu), start_values=start_values, stop_time=1e-3, output_interval=1e-4)
+        simulate_fmu(unzipped, start_values=start_values, stop_time=1e-3, output_interval=1e-4)
     except Exception:  # noqa: BLE001 - FMPy raises a plain Exception on fmi2Error
         return False
     return True
@@ -87,9 +89,9 @@ def test_build_fmus_ssp_designs_a_users_own_law_into_the_native_controller(tmp_p
     assert main(["build-fmus", "--out", str(tmp_path / "out"), "--examples", "", "--ssp", str(system),
                  "--json"]) == 0
     fmu = next(p for p in json.loads(capsys.readouterr().out)["fmus"] if p.endswith("controller.fmu"))
-    assert _initializes(fmu, {"law": USER_LAW, "sample_period": 1e-4})
+    assert _initializes(fmu, {"law": USER_LAW, "sample_period": 1e-4}, tmp_path / "run_1")
     other = USER_LAW.replace("1.25", "1.5")
-    assert not _initializes(fmu, {"law": other, "sample_period": 1e-4})
+    assert not _initializes(fmu, {"law": other, "sample_period": 1e-4}, tmp_path / "run_2")
 
 
 def test_build_fmus_ssp_bad_path_and_python_are_one_line_errors(tmp_path, capsys):

@@ -87,9 +87,10 @@ def test_rotor_fmu_equals_exact_zoh_and_starts_from_the_initial_offset(built_fmu
         assert_allclose(res[name], ref[:, k], rtol=1e-10, atol=1e-15)
 
 
-def _slave(fmu, instance_name):
+def _slave(fmu, instance_name, where):
+    """An FMU2Slave of ``fmu`` unpacked into ``where`` (a test's tmp_path: nothing left in the temp folder)."""
     md = read_model_description(str(fmu))
-    unzipdir = extract(str(fmu))
+    unzipdir = extract(str(fmu), unzipdir=str(where / instance_name))
     slave = FMU2Slave(
         guid=md.guid,
         unzipDirectory=unzipdir,
@@ -113,22 +114,22 @@ def _run_amp(slave, vr, u, n=10):
     return value
 
 
-def test_instantiate_free_instantiate_again_gives_the_same_result(built_fmus):
+def test_instantiate_free_instantiate_again_gives_the_same_result(built_fmus, tmp_path):
     # FMPy unloads the shared library in freeInstance, so the second life needs a fresh FMU2Slave: this is
     # the load -> instantiate -> free -> unload -> load -> instantiate cycle of a master re-running a system.
-    slave, vr = _slave(built_fmus["amplifier"], "a")
+    slave, vr = _slave(built_fmus["amplifier"], "a", tmp_path / "first")
     first = _run_amp(slave, vr, 0.3)
     slave.freeInstance()
-    slave, vr = _slave(built_fmus["amplifier"], "a")
+    slave, vr = _slave(built_fmus["amplifier"], "a", tmp_path / "second")
     second = _run_amp(slave, vr, 0.3)
     slave.freeInstance()
     assert_allclose(second, first, rtol=0, atol=0)
     assert_allclose(first, 0.6 * 0.3 * (1 - np.exp(-2 * np.pi * 1350 * 10 * H)), rtol=1e-12)
 
 
-def test_two_instances_in_one_process_keep_separate_states(built_fmus):
-    a, vr = _slave(built_fmus["amplifier"], "a")
-    b, _ = _slave(built_fmus["amplifier"], "b")
+def test_two_instances_in_one_process_keep_separate_states(built_fmus, tmp_path):
+    a, vr = _slave(built_fmus["amplifier"], "a", tmp_path)
+    b, _ = _slave(built_fmus["amplifier"], "b", tmp_path)
     for s in (a, b):
         s.instantiate()
         s.setupExperiment(startTime=0.0)
