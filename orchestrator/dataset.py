@@ -332,11 +332,8 @@ def write_timeseries_dataset(
         if "time_s" not in columns:
             raise DatasetError(f"{directory / name}: a time series needs a 'time_s' entry")
         names = [k for k in columns if k != "time_s"]
-        data = np.column_stack([np.asarray(columns["time_s"], float), *(np.asarray(columns[k], float)
-                                                                      for k in names)])
-        # %.17g round-trips every float64 exactly (as repr does).
-        np.savetxt(directory / name, data, fmt="%.17g", delimiter=",", header=",".join(["time_s", *names]),
-                   comments="")
+        _write_csv(directory / name, ["time_s", *names],
+                   [np.asarray(columns["time_s"], float), *(np.asarray(columns[k], float) for k in names)])
         channel = {"file": name, "units": {k: _unit_of(units, k, "") for k in names}}
         if inp:
             channel = {"input": inp, **channel}
